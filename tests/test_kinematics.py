@@ -47,7 +47,7 @@ def test_fast_kernels_equal_reference(trial):
 def random_tree(draw):
     n = draw(st.integers(1, 9))
     parents = [-1] + [draw(st.integers(0, j - 1)) for j in range(1, n)]
-    axes_pool = ["", "x", "y", "z", "xz", "zx", "yx", "xyz", "zyx", "zxy", "yzx"]
+    axes_pool = ["", "x", "y", "z", "xz", "zx", "yx", "xyz", "zyx", "zxy", "yzx", "v", "v"]
     joint_axes = [draw(st.sampled_from(["xyz", "zyx", "zxy", "yxz"]))] + [
         draw(st.sampled_from(axes_pool)) for _ in range(1, n)
     ]
@@ -98,3 +98,14 @@ def test_wrong_angle_count_is_a_clear_error():
     m = em.load_motion(bundled("07_01"))[:2]
     with pytest.raises(ValueError, match=r"expected \(\.\.\., 56\)"):
         forward(m.skeleton, m.root_position, m.root_rotation, m.angles[:, :-1])
+
+
+@pytest.mark.parametrize("scale", [0.0, 1e-9, 1e-5, 3.0])
+def test_rotation_vector_joint_near_zero_and_large(scale):
+    skel = em.Skeleton(("a", "b", "c"), np.array([-1, 0, 1]), np.array([[0, 0, 0], [0, 1, 0], [0.2, 0.5, 0.1]]),
+                       ("zxy", "v", ""))  # fmt: skip
+    v = np.array([[0.3, -0.5, 0.8]]) / np.linalg.norm([0.3, -0.5, 0.8]) * scale
+    x = np.concatenate([np.zeros((1, 6)), v], axis=1)
+    pos, jac = forward_with_jacobian(skel, x[:, :3], x[:, 3:6], x[:, 6:])
+    np.testing.assert_allclose(jac, numeric_jacobian(skel, x), atol=1e-8)
+    np.testing.assert_allclose(pos, forward_reference(skel, x[:, :3], x[:, 3:6], x[:, 6:]), atol=1e-14)

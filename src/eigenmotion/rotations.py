@@ -68,3 +68,31 @@ def matrix_to_euler(matrix: ArrayLike, axes: str) -> FloatArray:
 def unwrap_angles(angles: ArrayLike, axis: int = 0) -> FloatArray:
     """Remove 2*pi jumps along the time axis so that angle curves stay continuous."""
     return np.unwrap(np.asarray(angles, dtype=float), axis=axis)
+
+
+def skew(v: ArrayLike) -> FloatArray:
+    """Cross-product matrices ``[v]x``, shape (..., 3, 3)."""
+    v = np.asarray(v, dtype=float)
+    out = np.zeros(v.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
+    return out
+
+
+def rotvec_to_matrix(v: ArrayLike) -> FloatArray:
+    """``exp([v]x)`` for rotation vectors of shape (..., 3)."""
+    v = np.asarray(v, dtype=float)
+    return Rotation.from_rotvec(v.reshape(-1, 3)).as_matrix().reshape(v.shape[:-1] + (3, 3))
+
+
+def rotvec_left_jacobian(v: ArrayLike) -> FloatArray:
+    """Left Jacobian of SO(3): ``d exp([v]x) = [J_l(v) dv]x exp([v]x)``, shape (..., 3, 3)."""
+    v = np.asarray(v, dtype=float)
+    th = np.linalg.norm(v, axis=-1)[..., None, None]
+    k = skew(v)
+    small = th < 1e-6
+    ths = np.where(small, 1.0, th)
+    a = np.where(small, 0.5 - th**2 / 24.0, (1.0 - np.cos(ths)) / ths**2)
+    b = np.where(small, 1.0 / 6.0 - th**2 / 120.0, (ths - np.sin(ths)) / ths**3)
+    return np.eye(3) + a * k + b * (k @ k)

@@ -14,6 +14,14 @@ from .glossary import AXES
 Convention = Literal["parent", "own"]
 
 
+ROTVEC = "v"  # joint_axes entry of a 3-dof joint parameterised by a rotation vector
+
+
+def n_axes_dofs(axes: str) -> int:
+    """Number of dofs of a joint with these rotation axes (``"v"`` is a 3-dof rotation vector)."""
+    return 3 if axes == ROTVEC else len(axes)
+
+
 def _readonly(a: NDArray) -> NDArray:
     a = np.array(a, copy=True)
     a.setflags(write=False)
@@ -34,7 +42,9 @@ class Skeleton:
         Rest offset of each joint from its parent, metres (see ``convention``).
     joint_axes : tuple of str, length J
         Rotation channels of each joint in product order (``"zyx"``: ``Rz @ Ry @ Rx``);
-        ``""`` for a joint without rotation. The root always has three distinct axes.
+        ``""`` for a joint without rotation; ``"v"`` for a 3-dof rotation vector
+        (exponential map, ``R = exp([v]x)``), which has no gimbal lock and no angle wraps for
+        rotations below pi. The root always has three distinct Euler axes.
     pre_rotations : array_like, shape (J, 3, 3), optional
         Constant frame ``A_j`` of each joint's channels: ``L_j = A_j E_j(theta) A_j^T``
         (the ASF ``axis`` line). Identity when omitted.
@@ -80,7 +90,9 @@ class Skeleton:
             raise ValueError("joint names must be unique")
         if len(self.joint_axes) != n:
             raise ValueError(f"joint_axes has {len(self.joint_axes)} entries, expected {n}")
-        for name, axes in zip(self.names, self.joint_axes, strict=True):
+        for j, (name, axes) in enumerate(zip(self.names, self.joint_axes, strict=True)):
+            if axes == ROTVEC and j > 0:
+                continue
             if any(a not in AXES for a in axes) or len(set(axes)) != len(axes):
                 raise ValueError(f"joint {name!r}: bad rotation axes {axes!r}")
         root_axes = self.joint_axes[0]
@@ -92,7 +104,7 @@ class Skeleton:
         pre = np.asarray(pre, dtype=float)
         if pre.shape != (n, 3, 3):
             raise ValueError(f"pre_rotations has shape {pre.shape}, expected ({n}, 3, 3)")
-        d = sum(len(a) for a in self.joint_axes[1:])
+        d = sum(n_axes_dofs(a) for a in self.joint_axes[1:])
         lim = np.tile([-np.inf, np.inf], (d, 1)) if self.limits is None else np.asarray(self.limits, float)
         if lim.shape != (d, 2):
             raise ValueError(f"limits has shape {lim.shape}, expected ({d}, 2)")
@@ -113,7 +125,7 @@ class Skeleton:
     @cached_property
     def dof_start(self) -> NDArray[np.intp]:
         """Start index of each joint's non-root dofs in the angle vector, shape (J + 1,)."""
-        counts = [0] + [len(a) for a in self.joint_axes[1:]]
+        counts = [0] + [n_axes_dofs(a) for a in self.joint_axes[1:]]
         return _readonly(np.concatenate([[0], np.cumsum(counts)]).astype(np.intp))
 
     @property
@@ -128,7 +140,10 @@ class Skeleton:
     @cached_property
     def dof_names(self) -> list[str]:
         """``"<joint>.r<axis>"`` for every non-root dof, in angle-vector order."""
-        return [f"{n}.r{a}" for n, axes in zip(self.names[1:], self.joint_axes[1:], strict=True) for a in axes]
+        out = []
+        for n, axes in zip(self.names[1:], self.joint_axes[1:], strict=True):
+            out.extend(f"{n}.v{a}" for a in AXES) if axes == ROTVEC else out.extend(f"{n}.r{a}" for a in axes)
+        return out
 
     @cached_property
     def pose_parameter_names(self) -> list[str]:
@@ -139,7 +154,7 @@ class Skeleton:
     @cached_property
     def dof_joint(self) -> NDArray[np.intp]:
         """Joint index owning each non-root dof, shape (D,)."""
-        return _readonly(np.repeat(np.arange(self.n_joints), [0] + [len(a) for a in self.joint_axes[1:]]))
+        return _readonly(np.repeat(np.arange(self.n_joints), [0] + [n_axes_dofs(a) for a in self.joint_axes[1:]]))
 
     @cached_property
     def children(self) -> list[list[int]]:
@@ -182,9 +197,11 @@ class Skeleton:
 
     @cached_property
     def _kernel_arrays(self) -> tuple:
-        counts = [len(a) for a in self.joint_axes]
+        counts = [n_axes_dofs(a) for a in self.joint_axes]
         start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-        axis = np.array([AXES.index(a) for axes in self.joint_axes for a in axes], dtype=np.int64)
+        # axis code per dof: 0, 1, 2 for an Euler axis, 3 for a rotation-vector component
+        codes = [[3, 3, 3] if axes == ROTVEC else [AXES.index(a) for a in axes] for axes in self.joint_axes]
+        axis = np.array([c for cs in codes for c in cs], dtype=np.int64)
         return (
             np.ascontiguousarray(self.parents, dtype=np.int64),
             np.ascontiguousarray(self.offsets),

@@ -17,7 +17,7 @@ from ..glossary import METRES_PER_INCH
 from ..kinematics import forward_with_frames
 from ..motion import Motion
 from ..rotations import matrix_to_euler
-from ..skeleton import Skeleton
+from ..skeleton import ROTVEC, Skeleton
 from ._text import read_text, to_float
 
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "inch": METRES_PER_INCH, "asf": METRES_PER_INCH / 0.45}
@@ -248,12 +248,12 @@ def write_bvh(motion: Motion, path: str | Path, unit: str | float = "cm", precis
         local[:, j] = np.swapaxes(glob[:, skel.parents[j]], -1, -2) @ glob[:, j]
 
     def channel_values(j: int) -> tuple[str, np.ndarray]:
-        if identity_pre[j]:
+        if identity_pre[j] and skel.joint_axes[j] != ROTVEC:
             if j == 0:
                 return skel.root_axes, motion.root_rotation
             s, e = skel.dof_start[j], skel.dof_start[j + 1]
             return skel.joint_axes[j], motion.angles[:, s:e]
-        axes = skel.joint_axes[j] if len(skel.joint_axes[j]) == 3 else "zyx"
+        axes = skel.joint_axes[j] if len(skel.joint_axes[j]) == 3 else "zxy"
         return axes, matrix_to_euler(local[:, j], axes)
 
     buf = _io.StringIO()

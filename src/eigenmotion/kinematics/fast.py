@@ -33,6 +33,28 @@ def _mul_axis_rot(m, axis, angle, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def _rotvec(v0, v1, v2, rot, jl):  # pragma: no cover - compiled
+    """rot = exp([v]x) and jl = left Jacobian of SO(3) at v."""
+    th2 = v0 * v0 + v1 * v1 + v2 * v2
+    th = np.sqrt(th2)
+    if th < 1e-6:
+        a = 1.0 - th2 / 6.0  # sin(th)/th
+        b = 0.5 - th2 / 24.0  # (1-cos)/th^2
+        c = 1.0 / 6.0 - th2 / 120.0  # (th-sin)/th^3
+    else:
+        a = np.sin(th) / th
+        b = (1.0 - np.cos(th)) / th2
+        c = (th - np.sin(th)) / (th2 * th)
+    k = ((0.0, -v2, v1), (v2, 0.0, -v0), (-v1, v0, 0.0))
+    for r in range(3):
+        for col in range(3):
+            kk = k[r][0] * k[0][col] + k[r][1] * k[1][col] + k[r][2] * k[2][col]
+            e = 1.0 if r == col else 0.0
+            rot[r, col] = e + a * k[r][col] + b * kk
+            jl[r, col] = e + b * k[r][col] + c * kk
+
+
+@njit(cache=True)
 def _kinematics(
     parents, offsets, pre, start, axis, desc, own, root_pos, q, want_jac, pos, glob, jac
 ):  # pragma: no cover
@@ -44,6 +66,8 @@ def _kinematics(
     # world axis and pivot of every rotation dof of the current frame
     n_rot = axis.shape[0]
     waxis = np.empty((n_rot, 3))
+    rot = np.empty((3, 3))
+    jl = np.empty((3, 3))
     for t in range(n_frames):
         for j in range(n_joints):
             p = parents[j]
@@ -51,7 +75,18 @@ def _kinematics(
             for r in range(3):
                 for c in range(3):
                     m[r, c] = pre[j, r, c]
-            for k in range(start[j], start[j + 1]):
+            s0 = start[j]
+            if start[j + 1] > s0 and axis[s0] == 3:
+                # rotation-vector joint: m = A_j exp([v]x); dof axes = G_parent A_j J_l(v)
+                _rotvec(q[t, s0], q[t, s0 + 1], q[t, s0 + 2], rot, jl)
+                _mat3_mul(pre[j], rot, m)
+                if want_jac:
+                    _mat3_mul(parent_frame, pre[j], tmp)
+                    for c in range(3):
+                        for r in range(3):
+                            waxis[s0 + c, r] = tmp[r, 0] * jl[0, c] + tmp[r, 1] * jl[1, c] + tmp[r, 2] * jl[2, c]
+                s0 = start[j + 1]
+            for k in range(s0, start[j + 1]):
                 if want_jac:
                     # axis of dof k in world: G_parent @ (A_j @ R_<k)[:, axis_k]
                     a = axis[k]

@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ..rotations import axis_rotation
-from ..skeleton import Skeleton
+from ..rotations import axis_rotation, rotvec_left_jacobian, rotvec_to_matrix
+from ..skeleton import ROTVEC, Skeleton
 
 
 def _local_matrices(skel: Skeleton, q: NDArray) -> list[NDArray]:
@@ -19,9 +19,13 @@ def _local_matrices(skel: Skeleton, q: NDArray) -> list[NDArray]:
     k = 0
     for j, axes in enumerate(skel.joint_axes):
         m = skel.pre_rotations[j].copy()
-        for ax in axes:
-            m = m @ axis_rotation("xyz".index(ax), q[k])
-            k += 1
+        if axes == ROTVEC:
+            m = m @ rotvec_to_matrix(q[k : k + 3])
+            k += 3
+        else:
+            for ax in axes:
+                m = m @ axis_rotation("xyz".index(ax), q[k])
+                k += 1
         out.append(m @ skel.pre_rotations[j].T)
     return out
 
@@ -62,14 +66,22 @@ def jacobian_reference(skel: Skeleton, root_position: NDArray, root_rotation: ND
             parent_frame = np.eye(3) if p < 0 else glob[p]
             a = skel.pre_rotations[j]
             m = a.copy()
+            pivot = pos[t, p] if (own and p >= 0) else pos[t, j]
+            moved = skel.descendants[j] & ((np.arange(skel.n_joints) != j) | (own and p >= 0))
+            if axes == ROTVEC:
+                v = q[col - 3 : col]
+                axes_world = parent_frame @ a @ rotvec_left_jacobian(v)
+                for c in range(3):
+                    for i in np.flatnonzero(moved):
+                        jac[t, i, :, col + c] = np.cross(axes_world[:, c], pos[t, i] - pivot)
+                glob.append(parent_frame @ a @ rotvec_to_matrix(v) @ a.T)
+                col += 3
+                continue
             for ax in axes:
                 i_ax = "xyz".index(ax)
                 world_axis = parent_frame @ m[:, i_ax]
-                pivot = pos[t, p] if (own and p >= 0) else pos[t, j]
-                for i in range(skel.n_joints):
-                    moved = skel.descendants[j, i] and (i != j or (own and p >= 0))
-                    if moved:
-                        jac[t, i, :, col] = np.cross(world_axis, pos[t, i] - pivot)
+                for i in np.flatnonzero(moved):
+                    jac[t, i, :, col] = np.cross(world_axis, pos[t, i] - pivot)
                 m = m @ axis_rotation(i_ax, q[col - 3])
                 col += 1
             glob.append(parent_frame @ m @ a.T)
