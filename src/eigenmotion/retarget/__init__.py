@@ -1,0 +1,16 @@
+"""The canonical body model and retargeting of any supported skeleton family onto it."""
+
+from .canonical import CANONICAL_JOINTS, canonical_skeleton
+from .families import FAMILY_MAPS, detect_family
+from .fit import RetargetResult, fit_pose_batch, retarget, source_points
+
+__all__ = [
+    "CANONICAL_JOINTS",
+    "FAMILY_MAPS",
+    "RetargetResult",
+    "canonical_skeleton",
+    "detect_family",
+    "fit_pose_batch",
+    "retarget",
+    "source_points",
+]
