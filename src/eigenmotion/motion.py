@@ -90,3 +90,16 @@ class Motion:
     def positions(self) -> NDArray[np.float64]:
         """World joint positions, metres, shape (T, J, 3), in ``joint_names`` order."""
         return forward(self.skeleton, self.root_position, self.root_rotation, self.angles)
+
+    def without_leading_rest_frame(self, jump_m: float = 0.05) -> Motion:
+        """Drop frame 0 when it is an artificial rest pose (as the cgspeed BVH conversions add).
+
+        Frame 0 counts as artificial when some joint jumps more than ``jump_m`` to frame 1
+        while the next frame-to-frame motion is ten times smaller.
+        """
+        if len(self) < 3:
+            return self
+        p = forward(self.skeleton, self.root_position[:3], self.root_rotation[:3], self.angles[:3])
+        d01 = float(np.linalg.norm(p[1] - p[0], axis=-1).max())
+        d12 = float(np.linalg.norm(p[2] - p[1], axis=-1).max())
+        return self[1:] if d01 > jump_m and d01 > 10 * d12 else self

@@ -1,0 +1,17 @@
+"""Key postures, cycles and time normalisation of raw motions."""
+
+from .gait import Cycle, CycleDetectionError, detect_cycles, foot_separation
+from .golf import detect_swing, hand_height
+from .warp import continuous_rotvecs, resample_angles, warp_times
+
+__all__ = [
+    "Cycle",
+    "CycleDetectionError",
+    "continuous_rotvecs",
+    "detect_cycles",
+    "detect_swing",
+    "foot_separation",
+    "hand_height",
+    "resample_angles",
+    "warp_times",
+]

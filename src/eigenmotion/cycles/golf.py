@@ -1,0 +1,61 @@
+"""Key postures of a golf swing from the hand trajectory.
+
+Beginning of upswing, end of upswing (top of the backswing: hands highest before impact),
+ball hit (hands lowest between the top and the finish) and end of downswing (the finish:
+hands highest after impact). The swing starts where the hands, going back from the top,
+first come within 5 % of their address height.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.ndimage import uniform_filter1d
+from scipy.signal import find_peaks
+
+from ..motion import Motion
+from .gait import Cycle, CycleDetectionError
+
+
+def hand_height(motion: Motion, hands: tuple[str, str] = ("l_wrist", "r_wrist")) -> NDArray:
+    pos = motion.positions()
+    idx = [motion.skeleton.index(h) for h in hands]
+    up = pos[:, idx, 1].mean(1) - pos[:, motion.skeleton.index("pelvis"), 1]
+    return uniform_filter1d(up, max(1, int(motion.fps * 0.03)), mode="nearest")
+
+
+def detect_swing(motion: Motion) -> Cycle:
+    """The four key postures of the (first) full swing in ``motion``.
+
+    Raises
+    ------
+    CycleDetectionError
+        When the hands do not rise, fall and rise again as in a full swing.
+    """
+    h = hand_height(motion)
+    span = float(np.ptp(h))
+    if span < 0.3:
+        raise CycleDetectionError(f"the hands move only {span:.2f} m up and down; not a full swing")
+    # a finish held until the end of the file is still a peak: close the signal with a low value
+    padded = np.append(h, h.min())
+    peaks, props = find_peaks(padded, prominence=0.25 * span, distance=max(1, int(0.3 * motion.fps)))
+    peaks = np.minimum(peaks, len(h) - 1)
+    if len(peaks) < 2:
+        raise CycleDetectionError("fewer than two hand-height peaks (top of backswing, finish)")
+    # top and finish: the two most prominent peaks, in time order
+    best = np.sort(peaks[np.argsort(props["prominences"])[-2:]])
+    top, finish = int(best[0]), int(best[1])
+    # the finish is where the hands first get within 2 % of their final height
+    after = h[top:]
+    hit_rel = int(np.argmin(after[: finish - top + 1]))
+    reach = np.flatnonzero(after[hit_rel:] >= h[finish] - 0.02 * span)
+    finish = top + hit_rel + int(reach[0]) if len(reach) else finish
+    hit = top + int(np.argmin(h[top : finish + 1]))
+    address = float(h[: top + 1].min())
+    threshold = address + 0.05 * (h[top] - address)
+    begin = top
+    while begin > 0 and h[begin] > threshold:
+        begin -= 1
+    if not (begin < top < hit < finish):
+        raise CycleDetectionError(f"key postures out of order: {begin}, {top}, {hit}, {finish}")
+    return Cycle((begin, top, hit, finish))

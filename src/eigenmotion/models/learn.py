@@ -1,0 +1,189 @@
+"""From raw motion-capture files to a learned motion model.
+
+Each trial is read, stripped of an artificial first rest frame, retargeted onto the canonical
+body model, cut into cycles (walk, run) or swings (golf) at detected key postures,
+time-normalised by a piecewise-linear warp and resampled (slerp) to a fixed number of
+samples. PCA of those aligned motions is the model.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..cycles import Cycle, CycleDetectionError, detect_cycles, detect_swing, resample_angles, warp_times
+from ..errors import MotionFileError
+from ..io import find_motion_files, load_motion
+from ..motion import Motion
+from ..retarget import retarget
+from ..retarget.canonical import canonical_skeleton
+from ..skeleton import Skeleton
+from .motion_model import MotionModel
+from .pca import PCAMotionModel, sample_phases
+
+CYCLIC_ACTIVITIES = {"walk", "run", "jog"}
+DEFAULT_SAMPLES = {True: 33, False: 200}
+
+
+def is_cyclic(activity: str) -> bool:
+    parts = activity.split("+")
+    return all(p in CYCLIC_ACTIVITIES for p in parts)
+
+
+def subject_of(path: Path) -> str:
+    """CMU naming: ``07_01.amc`` is subject 07; otherwise the file's folder name."""
+    stem = path.name.split(".")[0]
+    return stem.split("_")[0] if "_" in stem else path.parent.name
+
+
+@dataclass
+class Segment:
+    """One time-normalised training motion."""
+
+    trial: str
+    subject: str
+    family: str
+    label: str
+    keys: tuple[int, ...]
+    angles: NDArray  # (S, D)
+    root_velocity: NDArray  # (S, 4)
+    duration: float
+
+
+@dataclass
+class LearnReport:
+    """What learning did: the segments used, trials skipped (and why), retargeting errors, time."""
+
+    segments: list[Segment] = field(default_factory=list)
+    skipped: list[tuple[str, str]] = field(default_factory=list)
+    retarget_mm: dict[str, list[float]] = field(default_factory=dict)
+    seconds: float = 0.0
+
+
+def root_velocity(motion: Motion) -> NDArray:
+    """Per frame: forward, lateral, up velocity (m/s) in the heading frame, heading rate (rad/s)."""
+    yaw = motion.root_rotation[:, 0]  # canonical root axes are "yxz": heading first
+    v = np.gradient(motion.root_position, axis=0) * motion.fps
+    fwd = v[:, 0] * np.sin(yaw) + v[:, 2] * np.cos(yaw)
+    lat = v[:, 0] * np.cos(yaw) - v[:, 2] * np.sin(yaw)
+    return np.stack([fwd, lat, v[:, 1], np.gradient(yaw) * motion.fps], axis=1)
+
+
+def normalise(motion: Motion, cycle: Cycle, key_phases: Sequence[float], n_samples: int, cyclic: bool):
+    """Angles (S, D) and root velocity (S, 4) of one cycle / swing at the model's sample phases."""
+    mu = sample_phases(n_samples, cyclic)
+    phases = np.asarray(cycle.phases or key_phases, float)
+    if cyclic and phases[0] > 0:
+        mu = np.where(mu < phases[0], mu + 1.0, mu)
+    times = warp_times(np.asarray(cycle.keys, float), phases, mu)
+    angles = resample_angles(motion.skeleton, motion.angles, times)
+    vel = root_velocity(motion)
+    rv = np.stack([np.interp(times, np.arange(len(vel)), vel[:, c]) for c in range(4)], axis=1)
+    return angles, rv
+
+
+def prepare_trial(path: Path, skeleton: Skeleton | str | Path | None = None):
+    """Load, drop an artificial first frame, retarget. Returns (canonical motion, RetargetResult)."""
+    motion = load_motion(path, skeleton) if path.name.lower().split(".")[1:2] == ["amc"] else load_motion(path)
+    res = retarget(motion.without_leading_rest_frame())
+    return res.motion, res
+
+
+def learn(
+    sources: Sequence[str | Path | tuple[str, str | Path]],
+    activity: str,
+    n_samples: int | None = None,
+    variance: float = 0.9,
+    n_components: int | None = None,
+    cyclic: bool | None = None,
+    progress: Callable[[int, int, str], None] | None = None,
+) -> tuple[MotionModel, LearnReport]:
+    """Learn a motion model from motion-capture files or folders.
+
+    Parameters
+    ----------
+    sources : paths, or (label, path) pairs
+        Trials (BVH / AMC) or folders of them. A label names the activity of its trials in a
+        multi-activity model (``activity="walk+run"``); by default the label is ``activity``.
+    activity : str
+        ``walk``, ``run``, ``golf``, ``walk+run``... Cyclic unless told otherwise for unknown names.
+    n_samples : int, optional
+        N (default 33 for cyclic, 200 for acyclic motions).
+    variance, n_components
+        Choose m: given, or smallest with Q(m) >= variance.
+
+    Warns
+    -----
+    UserWarning
+        For every trial that is skipped (unreadable, not retargetable, no cycle found), by name.
+    """
+    started = time.perf_counter()
+    cyc = is_cyclic(activity) if cyclic is None else cyclic
+    n = n_samples or DEFAULT_SAMPLES[cyc]
+    if n < 4:
+        raise ValueError(f"n_samples must be at least 4, got {n}")
+    s = n - 1 if cyc else n
+    files: list[tuple[str, Path]] = []
+    for src in sources:
+        label, item = src if isinstance(src, tuple) else (activity, src)
+        files.extend((label, f) for f in find_motion_files([item]))
+    report = LearnReport()
+    prepared = []
+    for i, (label, f) in enumerate(files):
+        if progress:
+            progress(i, len(files), f.name)
+        try:
+            canon, res = prepare_trial(f)
+            report.retarget_mm.setdefault(res.family, []).append(res.mean_error_mm)
+            cuts = detect_cycles(canon) if cyc else [detect_swing(canon)]
+        except (MotionFileError, CycleDetectionError) as exc:
+            reason = str(exc)
+            report.skipped.append((str(f), reason))
+            warnings.warn(f"skipping {f}: {reason}", stacklevel=2)
+            continue
+        prepared.append((label, f, canon, res.family, cuts))
+    if progress:
+        progress(len(files), len(files), "")
+    if cyc:
+        key_phases = [0.0, 0.5, 1.0]
+    else:
+        fractions = [np.subtract(c.keys, c.keys[0]) / (c.keys[-1] - c.keys[0]) for *_, cuts in prepared for c in cuts]
+        key_phases = np.mean(fractions, axis=0).tolist() if fractions else []
+    for label, f, canon, family, cuts in prepared:
+        for c in cuts:
+            angles, rv = normalise(canon, c, key_phases, s, cyc)
+            report.segments.append(
+                Segment(f.name.split(".")[0], subject_of(f), family, label, c.keys, angles, rv,
+                        (c.keys[-1] - c.keys[0]) / canon.fps)
+            )  # fmt: skip
+    if len(report.segments) < 2:
+        raise ValueError(
+            f"too few {activity} motions to learn from: {len(report.segments)} found in {len(files)} trials"
+            + (f" ({len(report.skipped)} skipped)" if report.skipped else "")
+        )
+    data = np.stack([seg.angles for seg in report.segments])
+    pca = PCAMotionModel(n_components=n_components, variance=variance, cyclic=cyc).fit(data)
+    offsets = np.mean([canon.skeleton.offsets for _, _, canon, _, _ in prepared], axis=0)
+    base = canonical_skeleton()
+    skel = Skeleton(base.names, base.parents, offsets, base.joint_axes, limits=base.limits, family="canonical")
+    training = [
+        {"trial": g.trial, "subject": g.subject, "family": g.family, "activity": g.label, "keys": list(g.keys)}
+        for g in report.segments
+    ]
+    model = MotionModel(
+        pca=pca,
+        activity=activity,
+        skeleton=skel,
+        training=training,
+        key_phases=list(key_phases),
+        root_velocity=np.stack([g.root_velocity for g in report.segments]),
+        durations=np.array([g.duration for g in report.segments]),
+    )
+    report.seconds = time.perf_counter() - started
+    return model, report

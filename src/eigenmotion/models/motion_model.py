@@ -1,0 +1,164 @@
+"""``MotionModel``: a PCA motion model on the canonical skeleton, with its metadata and file format."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import MotionFileError
+from ..motion import Motion
+from ..retarget.canonical import CANONICAL_JOINTS, canonical_skeleton
+from ..skeleton import Skeleton
+from .pca import PCAMotionModel, PoseEval, sample_phases
+
+FORMAT = "eigenmotion-motion-model"
+FORMAT_VERSION = 1
+
+
+@dataclass
+class MotionModel:
+    """A learned motion model.
+
+    Attributes
+    ----------
+    pca : PCAMotionModel
+    activity : str
+    skeleton : Skeleton
+        Canonical skeleton with the training subjects' mean bone offsets.
+    training : list of dict
+        One entry per training motion: trial, subject, family, key frames.
+    key_phases : list of float
+        Phases of the key postures the motions were aligned on.
+    root_velocity : ndarray (M, S, 4) or None
+        Optional per-sample root velocity of each training motion (forward, lateral, up in
+        m/s in the heading frame, and heading rate in rad/s).
+    """
+
+    pca: PCAMotionModel
+    activity: str
+    skeleton: Skeleton
+    training: list[dict] = field(default_factory=list)
+    key_phases: list[float] = field(default_factory=list)
+    root_velocity: NDArray | None = None
+    durations: NDArray | None = None
+
+    @property
+    def cyclic(self) -> bool:
+        return self.pca.cyclic
+
+    @property
+    def n_components(self) -> int:
+        return self.pca.n_components_
+
+    @property
+    def n_samples(self) -> int:
+        return self.pca.n_samples
+
+    @property
+    def subjects(self) -> list[str]:
+        return [t["subject"] for t in self.training]
+
+    def pose(self, mu, alpha) -> PoseEval:
+        """psi(mu, alpha): joint angles (F, D) with derivatives in alpha and mu."""
+        return self.pca.pose(mu, alpha)
+
+    def sample_phases(self) -> NDArray:
+        return sample_phases(self.n_samples, self.cyclic)
+
+    def mean_duration(self) -> float:
+        """Mean duration of a training motion (cycle or swing), seconds."""
+        return float(np.mean(self.durations)) if self.durations is not None and len(self.durations) else 1.0
+
+    def synthesize(self, alpha: NDArray, fps: float = 120.0, cycles: int = 1, duration: float | None = None) -> Motion:
+        """A playable motion of ``cycles`` repetitions with style ``alpha``.
+
+        The root advances with the model's mean forward speed when root velocities were
+        learned, and stays in place otherwise.
+        """
+        dur = duration or self.mean_duration()
+        n = max(2, int(round(dur * fps * (cycles if self.cyclic else 1))))
+        mu = np.arange(n) / (dur * fps)
+        if not self.cyclic:
+            mu = np.linspace(0.0, 1.0, n)
+        angles = self.pose(mu, np.asarray(alpha, float)).pose
+        rest = self.skeleton.rest_positions()
+        height = -min(rest[:, 1].min(), 0.0) + 0.02
+        root = np.zeros((n, 3))
+        root[:, 1] = height
+        if self.root_velocity is not None:
+            speed = float(self.root_velocity[..., 0].mean())
+            root[:, 2] = speed * np.arange(n) / fps
+        return Motion(self.skeleton, root, np.zeros((n, 3)), angles, fps=fps, source=f"model:{self.activity}")
+
+    # -------------------------------------------------------------- file format
+    def save(self, path: str | Path) -> Path:
+        """Write one ``.npz`` file (arrays + JSON metadata); written to a temporary name first."""
+        p = Path(path)
+        if p.suffix != ".npz":
+            p = p.with_name(p.name + ".npz")
+        meta = {
+            "format": FORMAT,
+            "version": FORMAT_VERSION,
+            "activity": self.activity,
+            "cyclic": self.cyclic,
+            "n_samples": self.n_samples,
+            "n_components": self.n_components,
+            "dof_names": self.skeleton.dof_names,
+            "joints": list(self.skeleton.names),
+            "training": self.training,
+            "key_phases": self.key_phases,
+        }
+        arrays = {
+            "mean": self.pca.mean_,
+            "components": self.pca.components_,
+            "eigenvalues": self.pca.eigenvalues_,
+            "training_alpha": self.pca.training_alpha_,
+            "noise_variance": np.array(self.pca.noise_variance_),
+            "offsets": self.skeleton.offsets,
+        }
+        if self.root_velocity is not None:
+            arrays["root_velocity"] = self.root_velocity
+        if self.durations is not None:
+            arrays["durations"] = self.durations
+        tmp = p.with_name(p.name + ".tmp.npz")
+        np.savez_compressed(tmp, meta=np.array(json.dumps(meta)), **arrays)
+        tmp.replace(p)
+        return p
+
+    @classmethod
+    def load(cls, path: str | Path) -> MotionModel:
+        p = Path(path)
+        if not p.is_file():
+            raise MotionFileError("model file not found", p)
+        try:
+            with np.load(p, allow_pickle=False) as z:
+                meta = json.loads(str(z["meta"]))
+                arrays = {k: z[k] for k in z.files if k != "meta"}
+        except (OSError, ValueError, KeyError) as exc:
+            raise MotionFileError(f"not an eigenmotion model file ({exc})", p) from exc
+        if meta.get("format") != FORMAT:
+            raise MotionFileError("not an eigenmotion model file (no format tag)", p)
+        if meta.get("version") != FORMAT_VERSION:
+            raise MotionFileError(f"model format version {meta.get('version')} is not supported", p)
+        if tuple(meta["joints"]) != CANONICAL_JOINTS:
+            raise MotionFileError("model skeleton is not eigenmotion's canonical skeleton", p)
+        base = canonical_skeleton()
+        skel = Skeleton(base.names, base.parents, arrays["offsets"], base.joint_axes, limits=base.limits,
+                        family="canonical")  # fmt: skip
+        pca = PCAMotionModel.from_arrays(
+            arrays["mean"], arrays["components"], arrays["eigenvalues"], meta["cyclic"],
+            arrays["training_alpha"], float(arrays["noise_variance"]),
+        )  # fmt: skip
+        return cls(
+            pca=pca,
+            activity=meta["activity"],
+            skeleton=skel,
+            training=meta["training"],
+            key_phases=meta["key_phases"],
+            root_velocity=arrays.get("root_velocity"),
+            durations=arrays.get("durations"),
+        )
