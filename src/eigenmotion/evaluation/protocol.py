@@ -1,0 +1,159 @@
+"""The paper's synthetic protocol (section 5.4.2): project real mocap, track it, compare.
+
+Each sequence is projected through a virtual 640x480 camera that sees the whole sequence,
+with the root at the image centre at mid-sequence; the tracker runs on those 2D joints (with
+optional noise and dropped joints); errors are measured against the file's own positions of
+every joint the canonical body model maps to, so retargeting error counts too.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+from ..cameras import Camera
+from ..io import load_motion
+from ..kinematics import forward_with_frames
+from ..models import MotionModel
+from ..retarget import CANONICAL_JOINTS, FAMILY_MAPS, retarget, source_points
+from ..tracking import JointProjectionTerm, Tracker, TrackerOptions, TrackResult
+
+PAPER9 = ("l_ankle", "r_ankle", "l_knee", "r_knee", "chest", "head", "l_shoulder", "l_elbow", "l_wrist")
+VIEWS = {"side": 90.0, "front": 0.0, "diagonal": 45.0, "back": 180.0}
+
+
+def virtual_camera(points: NDArray, view: str | float = "side", width: int = 640, height: int = 480,
+                   focal: float = 600.0, margin: float = 0.05) -> Camera:  # fmt: skip
+    """A camera whose image holds every point of the sequence, the root centred at mid-sequence.
+
+    ``view`` is the angle (degrees) between the viewing direction and the direction of travel:
+    ``"side"`` (90), ``"front"`` (0, facing the subject), ``"diagonal"`` (45), ``"back"``.
+    """
+    angle = np.deg2rad(VIEWS[view] if isinstance(view, str) else float(view))
+    root = points[:, 0]
+    mid = root[len(root) // 2]
+    travel = root[-1] - root[0]
+    travel[1] = 0.0
+    if np.linalg.norm(travel) < 0.2:  # standing still: face the body
+        hips = points[len(root) // 2, CANONICAL_JOINTS.index("l_hip")] - points[len(root) // 2, CANONICAL_JOINTS.index("r_hip")]
+        travel = np.cross(hips, [0.0, 1.0, 0.0])
+        travel[1] = 0.0
+    d = travel / np.linalg.norm(travel)
+    up = np.array([0.0, 1.0, 0.0])
+    # viewing direction: rotate "towards the subject from the front" (-d) by the view angle about up
+    view_dir = Rotation.from_rotvec(up * angle).apply(-d)
+    lo, hi = 0.5, 200.0
+    for _ in range(60):
+        dist = 0.5 * (lo + hi)
+        cam = Camera.look_at(mid - view_dir * dist, mid, focal, width, height)
+        uv = cam.project(points.reshape(-1, 3))
+        z = cam.to_camera(points.reshape(-1, 3))[:, 2]
+        inside = (
+            np.all(z > 0.1)
+            and uv[:, 0].min() >= margin * width and uv[:, 0].max() <= (1 - margin) * width
+            and uv[:, 1].min() >= margin * height and uv[:, 1].max() <= (1 - margin) * height
+        )  # fmt: skip
+        lo, hi = (lo, dist) if inside else (dist, hi)
+    return Camera.look_at(mid - view_dir * hi, mid, focal, width, height)
+
+
+@dataclass
+class SequenceResult:
+    path: str
+    frames: int
+    fps: float
+    mean_2d_px: float
+    mean_3d_mm: float
+    mean_angle_rad: float
+    seconds: float
+    reinitialised: list[int] = field(default_factory=list)
+    arrays: dict = field(default_factory=dict, repr=False)
+
+    def summary(self) -> dict:
+        return {k: getattr(self, k) for k in ("path", "frames", "fps", "mean_2d_px", "mean_3d_mm",
+                                               "mean_angle_rad", "seconds", "reinitialised")}  # fmt: skip
+
+
+def local_rotations(skel, g: NDArray, angles: NDArray) -> NDArray:
+    """Each joint's rotation relative to its parent (root: world), (T, J, 3, 3)."""
+    _, glob = forward_with_frames(skel, g[:, :3], g[:, 3:], angles)
+    loc = glob.copy()
+    for j in range(1, skel.n_joints):
+        loc[:, j] = np.swapaxes(glob[:, skel.parents[j]], -1, -2) @ glob[:, j]
+    return loc
+
+
+def joint_angle_error(skel, truth_g, truth_angles, g, angles) -> NDArray:
+    """Geodesic angle (rad) between true and tracked local rotations of the joints with dofs, (T, J')."""
+    a = local_rotations(skel, truth_g, truth_angles)
+    b = local_rotations(skel, g, angles)
+    rel = np.swapaxes(a, -1, -2) @ b
+    cos = np.clip((np.trace(rel, axis1=-2, axis2=-1) - 1) / 2, -1, 1)
+    moving = [j for j in range(1, skel.n_joints) if skel.joint_axes[j]]
+    return np.arccos(cos)[:, moving]
+
+
+def evaluate_sequence(
+    model: MotionModel,
+    path: str | Path,
+    options: TrackerOptions = TrackerOptions(),
+    joints: str = "all",
+    noise_px: float = 0.0,
+    drop: float = 0.0,
+    seed: int = 0,
+    view: str = "side",
+    skeleton: str = "own",
+    every: int = 1,
+) -> tuple[SequenceResult, TrackResult]:
+    """Track one mocap sequence from its virtual 2D projections and measure the errors."""
+    import time
+
+    motion = load_motion(path).without_leading_rest_frame()[::every]
+    fam, truth = source_points(motion)
+    truth_canon = retarget(motion).motion
+    skel = truth_canon.skeleton if skeleton == "own" else model.skeleton
+    cam = virtual_camera(truth, view)
+    uv_true = cam.project(truth)
+    sel = np.arange(len(CANONICAL_JOINTS)) if joints == "all" else np.array([CANONICAL_JOINTS.index(j) for j in PAPER9])
+    rng = np.random.default_rng(seed)
+    kp = uv_true[:, sel] + rng.normal(size=uv_true[:, sel].shape) * noise_px
+    if drop > 0:
+        kp[rng.random(kp.shape[:2]) < drop] = np.nan
+    term = JointProjectionTerm(cam, kp, sel)
+    started = time.perf_counter()
+    result = Tracker(model, skel, options).track([term], len(motion), motion.fps)
+    seconds = time.perf_counter() - started
+    e2d = np.linalg.norm(cam.project(result.joints3d) - uv_true, axis=-1)
+    e3d = np.linalg.norm(result.joints3d - truth, axis=-1) * 1000.0
+    g_true = np.concatenate([truth_canon.root_position, truth_canon.root_rotation], axis=1)
+    eang = joint_angle_error(skel, g_true, truth_canon.angles, result.g, result.angles)
+    names = [FAMILY_MAPS[fam][c] for c in CANONICAL_JOINTS]
+    seq = SequenceResult(
+        str(path), len(motion), motion.fps, float(e2d.mean()), float(e3d.mean()), float(eang.mean()), seconds,
+        result.reinitialised,
+        {"joint_names": np.array(names), "joints3d": result.joints3d, "joints3d_true": truth,
+         "alpha": result.alpha, "mu": result.mu, "g": result.g, "camera": np.array(str(cam.to_dict()))},
+    )  # fmt: skip
+    return seq, result
+
+
+def aggregate(results: list[SequenceResult]) -> dict:
+    """Frame-weighted means over sequences, and the per-sequence summaries."""
+    frames = np.array([r.frames for r in results], float)
+
+    def wmean(key: str) -> float:
+        return float(np.sum([getattr(r, key) * n for r, n in zip(results, frames, strict=True)]) / frames.sum())
+
+    total_s = float(sum(r.seconds for r in results))
+    return {
+        "mean_2d_px": wmean("mean_2d_px"),
+        "mean_3d_mm": wmean("mean_3d_mm"),
+        "mean_angle_rad": wmean("mean_angle_rad"),
+        "frames": int(frames.sum()),
+        "fps": float(frames.sum() / total_s) if total_s > 0 else 0.0,
+        "sequences": [r.summary() for r in results],
+    }

@@ -1,0 +1,71 @@
+"""A small dense Levenberg-Marquardt solver with a per-iteration log."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+@dataclass(frozen=True)
+class LMOptions:
+    """Iteration limit, initial damping and convergence tolerance on the relative cost decrease."""
+
+    max_iterations: int = 10
+    initial_damping: float = 1e-3
+    tolerance: float = 1e-6
+
+
+@dataclass
+class LMResult:
+    """Solution ``x``, final ``cost`` (sum of squared residuals), iterations and cost history."""
+
+    x: NDArray
+    cost: float
+    iterations: int
+    history: list[float] = field(default_factory=list)
+
+
+def levenberg_marquardt(
+    fun: Callable[[NDArray, bool], tuple[NDArray, NDArray | None]], x0: NDArray, options: LMOptions = LMOptions()
+) -> LMResult:
+    """Minimise ``|r(x)|^2``; ``fun(x, True)`` returns (r, J), ``fun(x, False)`` returns (r, None)."""
+    x = np.array(x0, dtype=float)
+    r, jac = fun(x, True)
+    cost = float(r @ r)
+    history = [cost]
+    lam = options.initial_damping
+    it = 0
+    for it in range(1, options.max_iterations + 1):
+        assert jac is not None
+        h = jac.T @ jac
+        g = jac.T @ r
+        diag = np.diag(h).copy()
+        diag[diag < 1e-12] = 1e-12
+        accepted = False
+        for _ in range(8):
+            try:
+                step = -np.linalg.solve(h + lam * np.diag(diag), g)
+            except np.linalg.LinAlgError:
+                lam *= 10.0
+                continue
+            x_new = x + step
+            r_new, _ = fun(x_new, False)
+            cost_new = float(r_new @ r_new)
+            if np.isfinite(cost_new) and cost_new < cost:
+                accepted = True
+                break
+            lam *= 10.0
+        if not accepted:
+            break
+        decrease = (cost - cost_new) / max(cost, 1e-300)
+        x = x_new
+        lam = max(lam / 10.0, 1e-12)
+        r, jac = fun(x, True)
+        cost = float(r @ r)
+        history.append(cost)
+        if decrease < options.tolerance:
+            break
+    return LMResult(x, cost, it, history)

@@ -1,0 +1,330 @@
+"""The sliding-window tracker (section 4): style, per-frame phase and global pose by LM.
+
+At time t the unknowns are S_t = [alpha, mu_t..mu_{t+f-1}, g_t..g_{t+f-1}] (eq. 7) and the
+energy is F_t = F_obs + F_g + F_mu + F_alpha (eqs. 9-10); the estimates of t-1 and t-2 are
+held fixed in the second-difference priors. Phase is kept unwrapped (a real number that
+grows by one per cycle) and read mod 1 by cyclic models, so the mu prior needs no special
+case at the wrap. After solving, frame t's estimate is committed and the window slides.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..kinematics import forward, forward_with_jacobian
+from ..models import MotionModel
+from ..motion import Motion
+from ..skeleton import Skeleton
+from .lm import LMOptions, levenberg_marquardt
+
+
+@dataclass(frozen=True)
+class TrackerOptions:
+    """Window size, iteration count and the prior weights of eq. 10, as standard deviations.
+
+    ``sigma_*`` are the expected sizes of a second difference per frame (root position in
+    metres, root angles in radians, phase), and of the change of style between windows;
+    the weights are their inverse variances. ``style_prior`` adds the PPCA prior on alpha
+    (in units of its standard deviations); ``obs_weight_ratio`` scales the observation
+    weights against all priors (the paper's w_type / w_s).
+    """
+
+    window: int = 3
+    iterations: int = 10
+    sigma_root_m: float = 2e-3
+    sigma_root_rad: float = 5e-3
+    sigma_mu: float = 2e-4
+    sigma_alpha: float = 0.2
+    style_prior: float = 0.1
+    obs_weight_ratio: float = 1.0
+    divergence_factor: float = 20.0
+    init_phases: int = 12
+    init_headings: int = 8
+    max_style_sd: float = 6.0
+
+
+@dataclass
+class TrackResult:
+    """What the tracker found, frame by frame.
+
+    Attributes
+    ----------
+    alpha : (T, m) style per frame; mu : (T,) unwrapped phase; g : (T, 6) root pose;
+    angles : (T, D); joints3d : (T, J, 3); cost : (T,) final window cost when the frame was
+    committed; iterations : (T,); reinitialised : frames where a diverged window was restarted.
+    """
+
+    alpha: NDArray
+    mu: NDArray
+    g: NDArray
+    angles: NDArray
+    joints3d: NDArray
+    cost: NDArray
+    iterations: NDArray
+    skeleton: Skeleton
+    fps: float
+    reinitialised: list[int] = field(default_factory=list)
+
+    def motion(self) -> Motion:
+        return Motion(self.skeleton, self.g[:, :3], self.g[:, 3:], self.angles, fps=self.fps, source="tracked")
+
+
+class Tracker:
+    """Sliding-window LM tracker of a :class:`MotionModel` against composable terms."""
+
+    def __init__(self, model: MotionModel, skeleton: Skeleton | None = None, options: TrackerOptions = TrackerOptions()):
+        self.model = model
+        self.skel = skeleton or model.skeleton
+        if self.skel.n_dofs != model.pca.n_dofs:
+            raise ValueError("skeleton and model have different joint-angle counts")
+        self.opt = options
+        self.m = model.n_components
+        lam = model.pca.eigenvalues_[: self.m]
+        self._sd_alpha = np.sqrt(lam)
+
+    # ---------------------------------------------------------------- pieces
+    def _pose(self, mu: NDArray, alpha: NDArray, g: NDArray, with_jac: bool):
+        pe = self.model.pose(mu, alpha)
+        if with_jac:
+            pos, jac = forward_with_jacobian(self.skel, g[:, :3], g[:, 3:], pe.pose)
+            return pe, pos, jac
+        return pe, forward(self.skel, g[:, :3], g[:, 3:], pe.pose), None
+
+    def _priors(self, f: int, prev_mu: NDArray, prev_g: NDArray, alpha_hat: NDArray | None):
+        """Linear prior residuals A s - b over the window state s = [alpha, mu (f), g (6f)]."""
+        m, o = self.m, self.opt
+        n_state = m + f + 6 * f
+        rows, rhs = [], []
+        w_mu = 1.0 / o.sigma_mu
+        w_g = np.array([1.0 / o.sigma_root_m] * 3 + [1.0 / o.sigma_root_rad] * 3)
+        hist_mu = list(prev_mu)
+        hist_g = list(prev_g)
+        for j in range(f):
+            # second difference x_j - 2 x_{j-1} + x_{j-2}; earlier frames may be fixed history
+            coeffs = [(j, 1.0), (j - 1, -2.0), (j - 2, 1.0)]
+            if any(k < -len(hist_mu) for k, _ in coeffs):
+                continue
+            a_mu = np.zeros(n_state)
+            b_mu = 0.0
+            a_g = np.zeros((6, n_state))
+            b_g = np.zeros(6)
+            for k, c in coeffs:
+                if k >= 0:
+                    a_mu[m + k] = c * w_mu
+                    a_g[:, m + f + 6 * k : m + f + 6 * k + 6] = np.diag(c * w_g)
+                else:
+                    b_mu -= c * w_mu * hist_mu[k]
+                    b_g -= c * w_g * hist_g[k]
+            rows.append(a_mu[None])
+            rhs.append([b_mu])
+            rows.append(a_g)
+            rhs.append(b_g)
+        a_alpha = np.zeros((m, n_state))
+        a_alpha[:, :m] = np.eye(m) * np.sqrt(self.opt.style_prior) / self._sd_alpha
+        rows.append(a_alpha)
+        rhs.append(np.zeros(m))
+        if alpha_hat is not None:
+            a = np.zeros((m, n_state))
+            a[:, :m] = np.eye(m) / o.sigma_alpha
+            rows.append(a)
+            rhs.append(alpha_hat / o.sigma_alpha)
+        return np.concatenate(rows), np.concatenate([np.atleast_1d(np.asarray(r, float)) for r in rhs])
+
+    def _window_fun(self, terms, frames: NDArray, prior_a: NDArray, prior_b: NDArray):
+        m, f = self.m, len(frames)
+        n_state = m + f + 6 * f
+        ratio = np.sqrt(self.opt.obs_weight_ratio)
+
+        def fun(s: NDArray, with_jac: bool):
+            alpha, mu, g = s[:m], s[m : m + f], s[m + f :].reshape(f, 6)
+            pe, pos, jac = self._pose(mu, alpha, g, with_jac)
+            res = [prior_a @ s - prior_b]
+            jacs = [prior_a]
+            for term in terms:
+                r, jp = term.residuals(frames, pos, jac)
+                res.append(ratio * r.reshape(-1))
+                if with_jac:
+                    n_r = r.shape[1]
+                    full = np.zeros((f, n_r, n_state))
+                    jt = jp[..., 6:]  # d r / d theta, (f, n, D)
+                    full[:, :, :m] = jt @ pe.d_alpha
+                    full[np.arange(f), :, m + np.arange(f)] = np.einsum("fnd,fd->fn", jt, pe.d_mu)
+                    for j in range(f):
+                        full[j, :, m + f + 6 * j : m + f + 6 * j + 6] = jp[j, :, :6]
+                    jacs.append(ratio * full.reshape(-1, n_state))
+            r_all = np.concatenate(res)
+            return r_all, (np.concatenate(jacs) if with_jac else None)
+
+        return fun
+
+    # ------------------------------------------------------------ public API
+    def track(
+        self,
+        terms: Sequence,
+        n_frames: int,
+        fps: float,
+        mu0: NDArray | None = None,
+        g0: NDArray | None = None,
+        alpha0: NDArray | None = None,
+        progress: Callable[[int, int], None] | None = None,
+    ) -> TrackResult:
+        """Track ``n_frames`` frames taken at ``fps``.
+
+        Parameters
+        ----------
+        terms : sequence of observation terms
+        mu0 : (T,) initial phases, optional (automatic when omitted: see :meth:`initialise`)
+        g0 : (6,) or (T, 6) initial root pose, optional (automatic when omitted)
+        alpha0 : (m,) initial style (default 0, the mean motion)
+        """
+        o = self.opt
+        f_max = max(1, o.window)
+        alpha = np.zeros(self.m) if alpha0 is None else np.asarray(alpha0, float).copy()
+        if mu0 is None or g0 is None:
+            mu_init, g_init = self.initialise(terms, n_frames, fps)
+            mu0 = mu_init if mu0 is None else mu0
+            g0 = g_init if g0 is None else g0
+        mu_guess = np.asarray(mu0, float)
+        g_guess = np.broadcast_to(np.asarray(g0, float), (n_frames, 6)).copy()
+        out_alpha = np.zeros((n_frames, self.m))
+        out_mu = np.zeros(n_frames)
+        out_g = np.zeros((n_frames, 6))
+        cost = np.zeros(n_frames)
+        iters = np.zeros(n_frames, int)
+        reinit: list[int] = []
+        s_prev: NDArray | None = None
+        alpha_hat: NDArray | None = None
+        lm_opt = LMOptions(max_iterations=o.iterations)
+        recent: list[float] = []
+        for t in range(n_frames):
+            f = min(f_max, n_frames - t)
+            frames = np.arange(t, t + f)
+            if s_prev is None:
+                mu = mu_guess[frames].copy()
+                g = g_guess[frames].copy()
+            else:
+                mu, g = self._shift(s_prev, f)
+            s0 = np.concatenate([alpha, mu, g.reshape(-1)])
+            hist = slice(max(0, t - 2), t)
+            pa, pb = self._priors(f, out_mu[hist], out_g[hist], alpha_hat)
+            fun = self._window_fun(terms, frames, pa, pb)
+            res = levenberg_marquardt(fun, s0, lm_opt)
+            per_frame = res.cost / f
+            if self._diverged(res.x, per_frame, recent, terms, frames):
+                # restart from the last committed frame's motion, style reset towards the mean
+                reinit.append(t)
+                base_mu = out_mu[t - 1] + (out_mu[t - 1] - out_mu[t - 2] if t > 1 else 0.0) if t > 0 else mu_guess[t]
+                rate = out_mu[t - 1] - out_mu[t - 2] if t > 1 else self._rate(n_frames, fps)
+                mu_r = base_mu + rate * np.arange(f)
+                g_r = np.repeat(out_g[t - 1 : t] if t > 0 else g_guess[t : t + 1], f, axis=0)
+                s_r = np.concatenate([0.5 * alpha, mu_r, g_r.reshape(-1)])
+                res2 = levenberg_marquardt(fun, s_r, LMOptions(max_iterations=3 * o.iterations))
+                if res2.cost < res.cost:
+                    res = res2
+                    per_frame = res.cost / f
+            s = res.x
+            alpha = s[: self.m].copy()
+            alpha_hat = alpha.copy()
+            out_alpha[t] = alpha
+            out_mu[t] = s[self.m]
+            out_g[t] = s[self.m + f : self.m + f + 6]
+            cost[t] = per_frame
+            iters[t] = res.iterations
+            recent = ([*recent, per_frame])[-30:]
+            s_prev = s
+            if progress and (t % 25 == 0 or t == n_frames - 1):
+                progress(t + 1, n_frames)
+        angles = self.model.pose(out_mu, out_alpha).pose
+        joints = forward(self.skel, out_g[:, :3], out_g[:, 3:], angles)
+        return TrackResult(out_alpha, out_mu, out_g, angles, joints, cost, iters, self.skel, fps, reinit)
+
+    def _rate(self, n_frames: int, fps: float) -> float:
+        """Initial phase advance per frame: the model's mean cycle duration, or the whole sequence."""
+        if self.model.cyclic:
+            return 1.0 / (self.model.mean_duration() * fps)
+        return 1.0 / max(n_frames - 1, 1)
+
+    def _shift(self, s_prev: NDArray, f: int) -> tuple[NDArray, NDArray]:
+        m = self.m
+        f_prev = (len(s_prev) - m) // 7
+        mu_p = s_prev[m : m + f_prev]
+        g_p = s_prev[m + f_prev :].reshape(f_prev, 6)
+        mu = list(mu_p[1:])
+        g = list(g_p[1:])
+        while len(mu) < f:
+            if len(mu) >= 2:
+                mu.append(2 * mu[-1] - mu[-2])
+                g.append(2 * g[-1] - g[-2])
+            elif len(mu) == 1:
+                mu.append(mu[-1] + (mu_p[-1] - mu_p[-2] if f_prev > 1 else 0.0))
+                g.append(g[-1])
+            else:
+                mu.append(mu_p[-1])
+                g.append(g_p[-1])
+        return np.array(mu[:f]), np.array(g[:f])
+
+    def _diverged(self, s: NDArray, per_frame: float, recent: list[float], terms, frames) -> bool:
+        if not np.all(np.isfinite(s)):
+            return True
+        alpha = s[: self.m]
+        if np.any(np.abs(alpha) > self.opt.max_style_sd * self._sd_alpha):
+            return True
+        if len(recent) >= 5 and per_frame > self.opt.divergence_factor * (np.median(recent) + 1.0):
+            return True
+        return False
+
+    def initialise(self, terms, n_frames: int, fps: float) -> tuple[NDArray, NDArray]:
+        """Automatic start (no clicks): grid over initial phase and heading, each refined on
+        the first window with the mean style; the best becomes the start, phase advancing at
+        the model's mean rate (cyclic) or linearly over the sequence (acyclic)."""
+        o = self.opt
+        f = min(max(1, o.window), n_frames)
+        frames = np.arange(f)
+        rate = self._rate(n_frames, fps)
+        root_guess = self._root_guess(terms)
+        phases = np.arange(o.init_phases) / o.init_phases if self.model.cyclic else [0.0]
+        headings = np.arange(o.init_headings) * 2 * np.pi / o.init_headings
+        pa, pb = self._priors(f, np.zeros(0), np.zeros((0, 6)), None)
+        fun = self._window_fun(terms, frames, pa, pb)
+        best = (np.inf, None)
+        for ph in phases:
+            for hd in headings:
+                g = np.tile(np.concatenate([root_guess, [hd, 0.0, 0.0]]), (f, 1))
+                s0 = np.concatenate([np.zeros(self.m), ph + rate * frames, g.reshape(-1)])
+                res = levenberg_marquardt(fun, s0, LMOptions(max_iterations=6))
+                if res.cost < best[0]:
+                    best = (res.cost, res.x)
+        s = best[1]
+        assert s is not None
+        mu0 = s[self.m] + rate * np.arange(n_frames)
+        g0 = np.tile(s[self.m + f : self.m + f + 6], (n_frames, 1))
+        return mu0, g0
+
+    def _root_guess(self, terms) -> NDArray:
+        """Root position from the first frame's 2D keypoints and the model's body height."""
+        from .terms import JointProjectionTerm
+
+        for term in terms:
+            if isinstance(term, JointProjectionTerm):
+                kp = term.keypoints[0]
+                ok = np.isfinite(kp).all(-1)
+                if ok.sum() < 2:
+                    continue
+                cam = term.camera
+                rest = self.skel.rest_positions()
+                height = float(np.ptp(rest[:, 1]))
+                px = float(np.ptp(kp[ok, 1]))
+                depth = cam.K[1, 1] * height / max(px, 1.0)
+                centre = kp[ok].mean(0)
+                ray = np.linalg.solve(cam.K, np.array([centre[0], centre[1], 1.0]))
+                return cam.R_cam_world.T @ (ray * depth - cam.t_cam_world)
+            pts = getattr(term, "points", None)
+            if pts is not None:
+                p0 = pts[0][np.isfinite(pts[0]).all(-1)]
+                if len(p0):
+                    return p0.mean(0)
+        return np.zeros(3)
