@@ -66,7 +66,9 @@ class Camera:
         """Pixels (..., 2) of world points (..., 3)."""
         pc = self.to_camera(points)
         z = pc[..., 2:3]
-        return np.concatenate([self.K[0, 0] * pc[..., 0:1] / z + self.K[0, 2], self.K[1, 1] * pc[..., 1:2] / z + self.K[1, 2]], -1)
+        return np.concatenate(
+            [self.K[0, 0] * pc[..., 0:1] / z + self.K[0, 2], self.K[1, 1] * pc[..., 1:2] / z + self.K[1, 2]], -1
+        )
 
     def project_with_jacobian(self, points: NDArray) -> tuple[NDArray, NDArray, NDArray]:
         """Pixels (..., 2), d pixel / d world point (..., 2, 3) and depth (...,)."""

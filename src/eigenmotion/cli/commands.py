@@ -3,11 +3,19 @@
 from __future__ import annotations
 
 import json
+import sys
+import time
+import warnings
 from pathlib import Path
 
 import numpy as np
 
-from ..io import find_motion_files, load_motion
+from .. import data
+from ..cameras import Camera
+from ..evaluation import aggregate, evaluate_sequence
+from ..io import find_motion_files, load_motion, write_bvh
+from ..models import MotionModel, learn
+from ..tracking import TrackerOptions
 
 
 def motion_summary(path: Path) -> dict:
@@ -51,4 +59,197 @@ def register_info(sub) -> None:
     p.set_defaults(run=_info)
 
 
-REGISTRY = [register_info]
+def _progress(label: str):
+    def report(done: int, total: int, *_: object) -> None:
+        width = 30
+        filled = int(width * done / max(total, 1))
+        sys.stderr.write(f"\r{label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}")
+        if done >= total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+    return report
+
+
+def _sources(items: list[str], activity: str) -> list:
+    """PATH or LABEL=PATH; no paths: the bundled trials of the activity (or of each part of a+b)."""
+    if not items:
+        out: list = []
+        for part in activity.split("+"):
+            trials = data.select(part)
+            if not trials:
+                raise ValueError(f"no bundled trials of activity {part!r}; give PATHS")
+            out.extend((part, t.path) for t in trials)
+        return out
+    return [tuple(i.split("=", 1)) if "=" in i and not Path(i).exists() else i for i in items]
+
+
+def _learn(args) -> int:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        model, rep = learn(
+            _sources(args.paths, args.activity), args.activity, n_samples=args.samples, variance=args.variance,
+            n_components=args.components, progress=_progress("learning"),
+        )  # fmt: skip
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
+    out = model.save(args.output)
+    q = model.pca.q()
+    print(f"{model.activity} model: {len(rep.segments)} motions from {len({g.subject for g in rep.segments})} subjects, "
+          f"N={model.n_samples} samples, m={model.n_components} (Q={q[model.n_components - 1]:.3f}), {rep.seconds:.1f} s")  # fmt: skip
+    print("Q(m), m=1..10: " + " ".join(f"{v:.3f}" for v in q[:10]))
+    for fam, errs in rep.retarget_mm.items():
+        print(f"retargeting {fam}: mean {np.mean(errs):.1f} mm over {len(errs)} trials")
+    print(f"wrote {out}")
+    return 0
+
+
+def register_learn(sub) -> None:
+    p = sub.add_parser("learn", help="learn a PCA motion model from motion capture")
+    p.add_argument(
+        "paths", nargs="*", help="BVH/AMC files or folders (LABEL=PATH for multi-activity); default: bundled"
+    )
+    p.add_argument("--activity", required=True, help="walk, run, golf, walk+run, ...")
+    p.add_argument("-o", "--output", required=True, help="model file (.npz)")
+    p.add_argument("--variance", type=float, default=0.9, help="choose m as smallest with Q(m) >= this")
+    p.add_argument("--components", type=int, help="number of eigen-motions m (overrides --variance)")
+    p.add_argument("--samples", type=int, help="samples per motion N (default 33 cyclic, 200 acyclic)")
+    p.set_defaults(run=_learn)
+
+
+def _sample(args) -> int:
+    model = MotionModel.load(args.model)
+    rng = np.random.default_rng(args.seed)
+    alpha = model.pca.sample_alpha(rng, 1, scale=args.scale)[0]
+    motion = model.synthesize(alpha, fps=args.fps, cycles=args.cycles)
+    write_bvh(motion, args.output)
+    print(f"wrote {args.output}: {len(motion)} frames, alpha = {np.round(alpha, 3).tolist()}")
+    return 0
+
+
+def register_sample(sub) -> None:
+    p = sub.add_parser("sample", help="draw a motion from a model and write it as BVH")
+    p.add_argument("model")
+    p.add_argument("-o", "--output", required=True)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--cycles", type=int, default=2)
+    p.add_argument("--scale", type=float, default=1.0, help="multiply the prior's standard deviations")
+    p.add_argument("--fps", type=float, default=60.0)
+    p.set_defaults(run=_sample)
+
+
+def _report(args) -> int:
+    from ..viz.report import model_report
+
+    model = MotionModel.load(args.model)
+    files = model_report(model, Path(args.output))
+    for f in files:
+        print(f"wrote {f}")
+    return 0
+
+
+def register_report(sub) -> None:
+    p = sub.add_parser("report", help="write the model figures (PNG)")
+    p.add_argument("model")
+    p.add_argument("-o", "--output", required=True, help="folder")
+    p.set_defaults(run=_report)
+
+
+def _tracker_options(args) -> TrackerOptions:
+    return TrackerOptions(window=args.window, obs_weight_ratio=args.weights)
+
+
+def _evaluate(args) -> int:
+    model = MotionModel.load(args.model)
+    results = []
+    files = find_motion_files(args.mocap)
+    for f in files:
+        seq, _ = evaluate_sequence(
+            model, f, _tracker_options(args), joints=args.joints, noise_px=args.noise_px, drop=args.drop,
+            seed=args.seed, view=args.view, skeleton=args.skeleton, every=args.every,
+        )  # fmt: skip
+        results.append(seq)
+        print(f"{f.name}: {seq.frames} frames, 2D {seq.mean_2d_px:.2f} px, 3D {seq.mean_3d_mm:.1f} mm, "
+              f"angle {seq.mean_angle_rad:.3f} rad, {seq.frames / seq.seconds:.0f} frames/s"
+              + (f", re-initialised at frames {seq.reinitialised[:10]}" if seq.reinitialised else ""))  # fmt: skip
+        if args.output:
+            out = Path(args.output)
+            out.mkdir(parents=True, exist_ok=True)
+            np.savez(out / f"{f.name.split('.')[0]}.npz", **seq.arrays)
+    summary = aggregate(results)
+    print(f"mean over {summary['frames']} frames: 2D {summary['mean_2d_px']:.2f} px, 3D {summary['mean_3d_mm']:.1f} mm, "
+          f"angle {summary['mean_angle_rad']:.3f} rad, {summary['fps']:.0f} frames/s")  # fmt: skip
+    if args.json:
+        Path(args.json).write_text(json.dumps(summary, indent=2))
+    return 0
+
+
+def _add_tracking_options(p) -> None:
+    p.add_argument("--window", type=int, default=3, help="frames per sliding window f")
+    p.add_argument("--weights", type=float, default=1.0, help="observation / smoothness weight ratio")
+
+
+def register_evaluate(sub) -> None:
+    p = sub.add_parser("evaluate", help="the paper's synthetic protocol: project mocap, track, measure")
+    p.add_argument("model")
+    p.add_argument("mocap", nargs="+", help="BVH/AMC files or folders")
+    _add_tracking_options(p)
+    p.add_argument("--joints", choices=["all", "paper9"], default="all")
+    p.add_argument("--noise-px", type=float, default=0.0)
+    p.add_argument("--drop", type=float, default=0.0, help="fraction of 2D joints dropped at random")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--view", choices=["side", "front", "diagonal", "back"], default="side")
+    p.add_argument("--skeleton", choices=["own", "model"], default="own", help="bone lengths used by the tracker")
+    p.add_argument("--every", type=int, default=1, help="use every k-th frame")
+    p.add_argument("--json")
+    p.add_argument("--output", help="folder for per-sequence npz")
+    p.set_defaults(run=_evaluate)
+
+
+def _demo(args) -> int:
+    from ..viz.report import model_report, overlay_strip
+
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    held_out = {"35", "10"}
+    train = [t.path for t in data.select("walk") if t.subject not in held_out]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model, rep = learn(train, "walk", progress=_progress("learning walk model"))
+    model.save(out / "walk_model.npz")
+    print(f"walk model: {len(rep.segments)} cycles of subjects {sorted({g.subject for g in rep.segments})}, "
+          f"m={model.n_components}, Q(m)={model.pca.q(model.n_components):.3f}, learned in {rep.seconds:.1f} s")  # fmt: skip
+    test = data.trial(args.trial)
+    seq, result = evaluate_sequence(model, test.path, TrackerOptions(window=3))
+    print(f"tracked held-out walk {test.name} (subject {test.subject}) from its 2D joint projections:")
+    print(f"  {seq.frames} frames: 2D {seq.mean_2d_px:.2f} px, 3D {seq.mean_3d_mm:.1f} mm, "
+          f"joint angle {seq.mean_angle_rad:.3f} rad; {seq.frames / seq.seconds:.0f} frames/s")  # fmt: skip
+    write_bvh(result.motion(), out / f"{test.name}_tracked.bvh")
+    cam = eval_camera(seq)
+    overlay_strip(cam, result.joints3d, cam.project(seq.arrays["joints3d_true"]), result.skeleton.parents,
+                  out / f"{test.name}_overlay.png")  # fmt: skip
+    for f in model_report(model, out / "report"):
+        pass
+    print(
+        f"wrote {out}/ (tracked BVH, overlay strip, model and report figures) in {time.perf_counter() - started:.1f} s"
+    )
+    print(data.CREDIT)
+    return 0
+
+
+def eval_camera(seq) -> Camera:
+    import ast
+
+    d = ast.literal_eval(str(seq.arrays["camera"]))
+    return Camera(np.array(d["K"]), np.array(d["R"]), np.array(d["t"]), d["width"], d["height"])
+
+
+def register_demo(sub) -> None:
+    p = sub.add_parser("demo", help="learn a walk model from the bundled data and track a held-out walk")
+    p.add_argument("-o", "--output", default="eigenmotion-demo")
+    p.add_argument("--trial", default="35_01", help="bundled held-out walk to track")
+    p.set_defaults(run=_demo)
+
+
+REGISTRY = [register_info, register_learn, register_sample, register_report, register_evaluate, register_demo]

@@ -39,7 +39,10 @@ def virtual_camera(points: NDArray, view: str | float = "side", width: int = 640
     travel = root[-1] - root[0]
     travel[1] = 0.0
     if np.linalg.norm(travel) < 0.2:  # standing still: face the body
-        hips = points[len(root) // 2, CANONICAL_JOINTS.index("l_hip")] - points[len(root) // 2, CANONICAL_JOINTS.index("r_hip")]
+        hips = (
+            points[len(root) // 2, CANONICAL_JOINTS.index("l_hip")]
+            - points[len(root) // 2, CANONICAL_JOINTS.index("r_hip")]
+        )
         travel = np.cross(hips, [0.0, 1.0, 0.0])
         travel[1] = 0.0
     d = travel / np.linalg.norm(travel)

@@ -15,7 +15,7 @@ class LMOptions:
 
     max_iterations: int = 10
     initial_damping: float = 1e-3
-    tolerance: float = 1e-6
+    tolerance: float = 1e-9
 
 
 @dataclass

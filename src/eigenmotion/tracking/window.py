@@ -37,7 +37,7 @@ class TrackerOptions:
     iterations: int = 10
     sigma_root_m: float = 2e-3
     sigma_root_rad: float = 5e-3
-    sigma_mu: float = 2e-4
+    sigma_mu: float = 2e-5
     sigma_alpha: float = 0.2
     style_prior: float = 0.1
     obs_weight_ratio: float = 1.0
@@ -76,7 +76,9 @@ class TrackResult:
 class Tracker:
     """Sliding-window LM tracker of a :class:`MotionModel` against composable terms."""
 
-    def __init__(self, model: MotionModel, skeleton: Skeleton | None = None, options: TrackerOptions = TrackerOptions()):
+    def __init__(
+        self, model: MotionModel, skeleton: Skeleton | None = None, options: TrackerOptions = TrackerOptions()
+    ):
         self.model = model
         self.skel = skeleton or model.skeleton
         if self.skel.n_dofs != model.pca.n_dofs:

@@ -1,0 +1,1 @@
+"""Plots (optional: needs matplotlib, imported lazily)."""

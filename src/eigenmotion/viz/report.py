@@ -1,0 +1,155 @@
+"""The paper's model figures as PNG files (Figs. 1, 2, 6-7) and tracking overlays (Fig. 12)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..models import MotionModel
+from ..retarget import CANONICAL_JOINTS
+
+
+def _plt():
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as exc:  # pragma: no cover
+        raise RuntimeError("plots need matplotlib: pip install 'eigenmotion[viz]'") from exc
+    return plt
+
+
+def q_curve(models: dict[str, MotionModel], path: Path, m_max: int = 10) -> Path:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    for name, model in models.items():
+        q = np.asarray(model.pca.q())[:m_max]
+        ax.plot(np.arange(1, len(q) + 1), q, marker="o", label=name)
+    ax.axhline(0.9, color="grey", lw=0.8, ls="--")
+    ax.set_xlabel("number of eigen-motions m")
+    ax.set_ylabel("Q(m)")
+    ax.set_ylim(0, 1.02)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def style_scatter(model: MotionModel, path: Path, dims: tuple[int, int] = (0, 1)) -> Path:
+    plt = _plt()
+    a = model.pca.training_alpha_
+    fig, ax = plt.subplots(figsize=(5, 4))
+    labels = [f"{t['subject']} {t.get('activity', '')}".strip() for t in model.training]
+    markers = "os^vD<>ph*"
+    for k, lab in enumerate(sorted(set(labels))):
+        sel = [i for i, x in enumerate(labels) if x == lab]
+        ax.scatter(a[sel, dims[0]], a[sel, dims[1]] if a.shape[1] > dims[1] else 0 * a[sel, 0],
+                   marker=markers[k % len(markers)], label=lab)  # fmt: skip
+    ax.set_xlabel(f"alpha_{dims[0] + 1}")
+    ax.set_ylabel(f"alpha_{dims[1] + 1}")
+    ax.set_title(f"{model.activity}: training motions, one marker per subject")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def eigen_motions(model: MotionModel, path: Path, n: int = 5) -> Path:
+    """Upper-leg (hip) and lower-leg (knee) sagittal flexion of the eigen-motions and their mu-derivatives."""
+    plt = _plt()
+    names = model.skeleton.dof_names
+    dofs = {
+        "upper leg flexion (l_hip.vx)": names.index("l_hip.vx"),
+        "lower leg flexion (l_knee.rx)": names.index("l_knee.rx"),
+    }
+    mu = np.linspace(0, 1, 200)
+    from ..models.pca import spline_weights
+
+    idx, w, dw = spline_weights(mu, model.n_samples, model.cyclic)
+    basis = model.pca.components_
+    fig, axes = plt.subplots(2, 2, figsize=(9, 6))
+    for row, (label, d) in enumerate(dofs.items()):
+        for i in range(min(n, model.n_components)):
+            samples = basis[i][:, d][idx]
+            axes[row, 0].plot(mu, (samples * w).sum(1), label=f"Theta_{i + 1}")
+            axes[row, 1].plot(mu, (samples * dw).sum(1))
+        axes[row, 0].set_title(label)
+        axes[row, 1].set_title("d/dmu of " + label)
+        axes[row, 0].set_xlabel("phase mu")
+        axes[row, 1].set_xlabel("phase mu")
+    axes[0, 0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _draw_skeleton(ax, pos, parents, offset_x, color):
+    for j, p in enumerate(parents):
+        if p >= 0:
+            ax.plot([pos[p, 2] + offset_x, pos[j, 2] + offset_x], [pos[p, 1], pos[j, 1]], color=color, lw=1.5)
+
+
+def skeleton_strip(model: MotionModel, path: Path, seed: int = 0, far_sd: float = 2.5, poses: int = 8) -> Path:
+    """Mean motion (origin, most probable) and a sample far from it (Figs. 6-7), side view."""
+    plt = _plt()
+    from ..kinematics import forward
+
+    rng = np.random.default_rng(seed)
+    direction = rng.normal(size=model.n_components)
+    far = direction / np.linalg.norm(direction) * far_sd * np.sqrt(model.pca.eigenvalues_[: model.n_components])
+    fig, axes = plt.subplots(2, 1, figsize=(12, 4.5))
+    mu = np.linspace(0, 1, poses, endpoint=not model.cyclic)
+    for ax, (title, alpha) in zip(axes, [("alpha = 0 (mean motion)", np.zeros(model.n_components)),
+                                         (f"far sample ({far_sd} sd)", far)], strict=True):  # fmt: skip
+        ang = model.pose(mu, alpha).pose
+        pos = forward(model.skeleton, np.zeros((len(mu), 3)), np.zeros((len(mu), 3)), ang)
+        for k in range(len(mu)):
+            _draw_skeleton(ax, pos[k], model.skeleton.parents, k * 1.0, "C0" if alpha is not far else "C3")
+        ax.set_aspect("equal")
+        ax.set_title(title)
+        ax.axis("off")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def model_report(model: MotionModel, out: Path, extra: dict[str, MotionModel] | None = None) -> list[Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    models = {model.activity: model, **(extra or {})}
+    files = [q_curve(models, out / "q_curve.png"), style_scatter(model, out / "style_alpha12.png")]
+    if "l_hip.vx" in model.skeleton.dof_names:
+        files.append(eigen_motions(model, out / "eigen_motions_legs.png"))
+    files.append(skeleton_strip(model, out / "samples_near_far.png"))
+    return files
+
+
+def overlay_strip(camera, joints3d, keypoints, parents, path: Path, frames: int = 8) -> Path:
+    """Projected tracked skeleton (lines) over the observed 2D joints (dots), a strip of frames."""
+    plt = _plt()
+    idx = np.linspace(0, len(joints3d) - 1, frames).astype(int)
+    fig, axes = plt.subplots(1, frames, figsize=(2 * frames, 2.4))
+    for ax, t in zip(np.atleast_1d(axes), idx, strict=True):
+        uv = camera.project(joints3d[t])
+        for j, p in enumerate(parents):
+            if p >= 0:
+                ax.plot(uv[[p, j], 0], uv[[p, j], 1], color="C0", lw=1.5)
+        ax.scatter(keypoints[t, :, 0], keypoints[t, :, 1], s=6, color="C3")
+        ax.set_xlim(0, camera.width)
+        ax.set_ylim(camera.height, 0)
+        ax.set_aspect("equal")
+        ax.set_title(f"frame {t}", fontsize=8)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+__all__ = ["CANONICAL_JOINTS", "model_report", "overlay_strip"]
