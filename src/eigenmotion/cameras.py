@@ -93,11 +93,11 @@ class Camera:
         if np.linalg.norm(z) < 1e-9:
             raise ValueError("eye and target coincide")
         z /= np.linalg.norm(z)
-        x = np.cross(z, -up)
-        if np.linalg.norm(x) < 1e-9:
+        y = -(up - (up @ z) * z)  # image rows grow downwards
+        if np.linalg.norm(y) < 1e-9:
             raise ValueError("viewing direction is parallel to up")
-        x /= np.linalg.norm(x)
-        y = np.cross(z, x)
+        y /= np.linalg.norm(y)
+        x = np.cross(y, z)
         r = np.stack([x, y, z])
         k = np.array([[focal, 0, width / 2.0], [0, focal, height / 2.0], [0, 0, 1]])
         return cls(k, r, -r @ eye, width, height)

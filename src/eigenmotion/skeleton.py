@@ -140,7 +140,7 @@ class Skeleton:
     @cached_property
     def dof_names(self) -> list[str]:
         """``"<joint>.r<axis>"`` for every non-root dof, in angle-vector order."""
-        out = []
+        out: list[str] = []
         for n, axes in zip(self.names[1:], self.joint_axes[1:], strict=True):
             out.extend(f"{n}.v{a}" for a in AXES) if axes == ROTVEC else out.extend(f"{n}.r{a}" for a in axes)
         return out

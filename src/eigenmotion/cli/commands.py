@@ -229,8 +229,7 @@ def _demo(args) -> int:
     cam = eval_camera(seq)
     overlay_strip(cam, result.joints3d, cam.project(seq.arrays["joints3d_true"]), result.skeleton.parents,
                   out / f"{test.name}_overlay.png")  # fmt: skip
-    for f in model_report(model, out / "report"):
-        pass
+    model_report(model, out / "report")
     print(
         f"wrote {out}/ (tracked BVH, overlay strip, model and report figures) in {time.perf_counter() - started:.1f} s"
     )

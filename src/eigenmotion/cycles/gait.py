@@ -8,6 +8,7 @@ skeleton family do not matter.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,7 +48,7 @@ def foot_separation(motion: Motion, left: str = "l_ankle", right: str = "r_ankle
     pos = motion.positions()
     sk = motion.skeleton
     li, ri, pi = sk.index(left), sk.index(right), sk.index(root)
-    window = max(3, int(round(motion.fps * 0.5)))
+    window = max(3, round(motion.fps * 0.5))
     vel = np.gradient(uniform_filter1d(pos[:, pi], window, axis=0, mode="nearest"), axis=0)
     vel[:, 1] = 0.0
     speed = np.linalg.norm(vel, axis=1, keepdims=True)
@@ -75,7 +76,7 @@ def detect_cycles(motion: Motion, min_period_s: float = 0.45, max_period_s: floa
 
     def complete(starts, middles, phases):
         out = []
-        for a, b in zip(starts[:-1], starts[1:], strict=True):
+        for a, b in itertools.pairwise(starts):
             mids = middles[(middles > a) & (middles < b)]
             if len(mids) == 1 and min_period_s <= (b - a) / motion.fps <= max_period_s:
                 out.append(Cycle((int(a), int(mids[0]), int(b)), phases))

@@ -103,7 +103,7 @@ def joint_angle_error(skel, truth_g, truth_angles, g, angles) -> NDArray:
 def evaluate_sequence(
     model: MotionModel,
     path: str | Path,
-    options: TrackerOptions = TrackerOptions(),
+    options: TrackerOptions | None = None,
     joints: str = "all",
     noise_px: float = 0.0,
     drop: float = 0.0,
@@ -128,7 +128,7 @@ def evaluate_sequence(
         kp[rng.random(kp.shape[:2]) < drop] = np.nan
     term = JointProjectionTerm(cam, kp, sel)
     started = time.perf_counter()
-    result = Tracker(model, skel, options).track([term], len(motion), motion.fps)
+    result = Tracker(model, skel, options or TrackerOptions()).track([term], len(motion), motion.fps)
     seconds = time.perf_counter() - started
     e2d = np.linalg.norm(cam.project(result.joints3d) - uv_true, axis=-1)
     e3d = np.linalg.norm(result.joints3d - truth, axis=-1) * 1000.0

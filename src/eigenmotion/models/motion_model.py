@@ -80,7 +80,7 @@ class MotionModel:
         learned, and stays in place otherwise.
         """
         dur = duration or self.mean_duration()
-        n = max(2, int(round(dur * fps * (cycles if self.cyclic else 1))))
+        n = max(2, round(dur * fps * (cycles if self.cyclic else 1)))
         mu = np.arange(n) / (dur * fps)
         if not self.cyclic:
             mu = np.linspace(0.0, 1.0, n)

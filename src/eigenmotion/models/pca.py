@@ -100,7 +100,7 @@ class PCAMotionModel:
         m_count, s, d = x.shape
         flat = x.reshape(m_count, -1)
         mean = flat.mean(0)
-        u, sv, vt = np.linalg.svd(flat - mean, full_matrices=False)
+        _, sv, vt = np.linalg.svd(flat - mean, full_matrices=False)
         # deterministic signs: the largest-magnitude entry of each eigen-motion is positive
         signs = np.sign(vt[np.arange(len(vt)), np.argmax(np.abs(vt), axis=1)])
         signs[signs == 0] = 1.0
@@ -151,10 +151,10 @@ class PCAMotionModel:
     def n_dofs(self) -> int:
         return int(self.mean_.shape[1])
 
-    def q(self, m: int | None = None) -> NDArray | float:
-        """Q(m) of eq. 5; all of Q(1..r) when m is None."""
+    def q(self, m: int | None = None) -> NDArray:
+        """Q(m) of eq. 5 (a 0-d array) for one m; all of Q(1..r) when m is None."""
         q = np.cumsum(self.eigenvalues_) / self.eigenvalues_.sum()
-        return q if m is None else float(q[m - 1])
+        return q if m is None else q[m - 1]
 
     def motion(self, alpha: NDArray) -> NDArray:
         """Theta_0 + sum_i alpha_i Theta_i at the stored samples, shape (..., S, D)."""

@@ -224,7 +224,7 @@ def retarget(
     # frames that ended far worse than typical: solve again from the neighbour's solution
     bad = np.flatnonzero(rms > 3.0 * np.median(rms) + 0.005)
     for t in bad:
-        src = t - 1 if t > 0 else min(t + 1, len(x) - 1)
+        src = int(t) - 1 if t > 0 else min(int(t) + 1, len(x) - 1)
         start = x[src : src + 1].copy()
         start[0, :3] = root_pos[t]
         xt, rt = fit_pose_batch(skel, pts[t : t + 1], start, iterations=60)

@@ -37,8 +37,8 @@ def levenberg_marquardt(
     cost = float(r @ r)
     history = [cost]
     lam = options.initial_damping
-    it = 0
-    for it in range(1, options.max_iterations + 1):
+    iterations = 0
+    for _ in range(options.max_iterations):
         assert jac is not None
         h = jac.T @ jac
         g = jac.T @ r
@@ -62,10 +62,11 @@ def levenberg_marquardt(
             break
         decrease = (cost - cost_new) / max(cost, 1e-300)
         x = x_new
+        iterations += 1
         lam = max(lam / 10.0, 1e-12)
         r, jac = fun(x, True)
         cost = float(r @ r)
         history.append(cost)
         if decrease < options.tolerance:
             break
-    return LMResult(x, cost, it, history)
+    return LMResult(x, cost, iterations, history)

@@ -100,7 +100,8 @@ class Tracker:
         """Linear prior residuals A s - b over the window state s = [alpha, mu (f), g (6f)]."""
         m, o = self.m, self.opt
         n_state = m + f + 6 * f
-        rows, rhs = [], []
+        rows: list[NDArray] = []
+        rhs: list = []
         w_mu = 1.0 / o.sigma_mu
         w_g = np.array([1.0 / o.sigma_root_m] * 3 + [1.0 / o.sigma_root_rad] * 3)
         hist_mu = list(prev_mu)
@@ -292,7 +293,7 @@ class Tracker:
         headings = np.arange(o.init_headings) * 2 * np.pi / o.init_headings
         pa, pb = self._priors(f, np.zeros(0), np.zeros((0, 6)), None)
         fun = self._window_fun(terms, frames, pa, pb)
-        best = (np.inf, None)
+        best: tuple[float, NDArray | None] = (np.inf, None)
         for ph in phases:
             for hd in headings:
                 g = np.tile(np.concatenate([root_guess, [hd, 0.0, 0.0]]), (f, 1))

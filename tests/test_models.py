@@ -1,0 +1,152 @@
+"""PCA motion models: recovery of known eigen-motions, Q(m), sampling, derivatives, files."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from eigenmotion import MotionFileError, data
+from eigenmotion.models import MotionModel, PCAMotionModel, learn
+
+
+def synthetic(rng, m=3, s=16, d=5, n=40):
+    mean = rng.normal(size=(s, d))
+    basis, _ = np.linalg.qr(rng.normal(size=(s * d, m)))
+    comps = basis.T.reshape(m, s, d)
+    sd = np.array([3.0, 2.0, 1.0])[:m]
+    alpha = rng.normal(size=(n, m)) * sd
+    return mean, comps, alpha, mean + np.tensordot(alpha, comps, axes=(1, 0))
+
+
+def test_recovers_known_eigen_motions():
+    rng = np.random.default_rng(1)
+    _mean, comps, _alpha, x = synthetic(rng)
+    model = PCAMotionModel(n_components=3).fit(x)
+    np.testing.assert_allclose(model.mean_, x.mean(0), atol=1e-12)
+    # same subspace: each true eigen-motion lies in the learned span
+    learned = model.components_.reshape(3, -1)
+    for c in comps.reshape(3, -1):
+        assert np.linalg.norm(learned @ c) == pytest.approx(1.0, abs=1e-9)
+    np.testing.assert_allclose(model.reconstruct(x), x, atol=1e-9)
+    assert model.q(3) == pytest.approx(1.0)
+
+
+def test_q_is_monotone_and_ends_at_one():
+    rng = np.random.default_rng(2)
+    x = rng.normal(size=(12, 8, 4))
+    q = PCAMotionModel().fit(x).q()
+    assert np.all(np.diff(q) >= -1e-15)
+    assert q[-1] == pytest.approx(1.0)
+
+
+def test_default_m_reaches_variance():
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(30, 8, 4)) * np.linspace(3, 0.1, 32).reshape(8, 4)
+    model = PCAMotionModel(variance=0.9).fit(x)
+    m = model.n_components_
+    assert model.q(m) >= 0.9 and (m == 1 or model.q(m - 1) < 0.9)
+
+
+def test_sign_convention_is_deterministic():
+    rng = np.random.default_rng(4)
+    x = rng.normal(size=(10, 6, 3))
+    a = PCAMotionModel(n_components=3).fit(x).components_
+    b = PCAMotionModel(n_components=3).fit(x[::-1].copy()).components_
+    np.testing.assert_allclose(a, b, atol=1e-9)
+
+
+@pytest.mark.parametrize("cyclic", [True, False])
+def test_pose_derivatives_match_finite_differences(cyclic):
+    rng = np.random.default_rng(5)
+    model = PCAMotionModel(n_components=3, cyclic=cyclic).fit(rng.normal(size=(9, 12, 4)))
+    mu = np.array([0.013, 0.4, 0.77, 0.99])
+    alpha = rng.normal(size=3)
+    ev = model.pose(mu, alpha)
+    e = 1e-6
+    num_mu = (model.pose(mu + e, alpha).pose - model.pose(mu - e, alpha).pose) / (2 * e)
+    np.testing.assert_allclose(ev.d_mu, num_mu, atol=1e-6)
+    for i in range(3):
+        da = np.zeros(3)
+        da[i] = e
+        num = (model.pose(mu, alpha + da).pose - model.pose(mu, alpha - da).pose) / (2 * e)
+        np.testing.assert_allclose(ev.d_alpha[:, :, i], num, atol=1e-7)
+
+
+def test_pose_interpolates_the_samples_and_is_periodic():
+    rng = np.random.default_rng(6)
+    model = PCAMotionModel(n_components=2, cyclic=True).fit(rng.normal(size=(5, 10, 3)))
+    mu = np.arange(10) / 10
+    np.testing.assert_allclose(model.pose(mu, np.zeros(2)).pose, model.mean_, atol=1e-12)
+    np.testing.assert_allclose(model.pose(mu + 3.0, np.zeros(2)).pose, model.mean_, atol=1e-12)
+
+
+def test_sampling_is_seeded_and_follows_the_prior():
+    rng = np.random.default_rng(7)
+    model = PCAMotionModel(n_components=2).fit(rng.normal(size=(20, 6, 3)))
+    a = model.sample_alpha(np.random.default_rng(42), 5)
+    b = model.sample_alpha(np.random.default_rng(42), 5)
+    np.testing.assert_array_equal(a, b)
+    many = model.sample_alpha(np.random.default_rng(0), 20000)
+    np.testing.assert_allclose(many.var(0), model.eigenvalues_[:2], rtol=0.05)
+    assert model.log_prior(np.zeros(2)) > model.log_prior(np.ones(2) * 10)
+    assert np.isfinite(model.log_density(model.mean_))
+
+
+def test_too_few_motions_is_a_clear_error():
+    with pytest.raises(ValueError, match="at least 2"):
+        PCAMotionModel().fit(np.zeros((1, 4, 2)))
+    with pytest.raises(ValueError, match="NaN"):
+        PCAMotionModel().fit(np.full((3, 4, 2), np.nan))
+
+
+@pytest.fixture(scope="module")
+def walk_model():
+    trials = [data.trial(n).path for n in ("07_01", "07_02", "08_01", "02_01")]
+    return learn(trials, "walk")
+
+
+def test_learn_on_real_walks(walk_model):
+    model, report = walk_model
+    assert len(report.segments) >= 4
+    assert model.n_samples == 32 and model.cyclic
+    assert model.pca.q(model.n_components) >= 0.9
+    assert set(model.subjects) == {"07", "08", "02"}
+    for errs in report.retarget_mm.values():
+        assert max(errs) < 15.0  # mm
+
+
+def test_model_file_round_trip(tmp_path, walk_model):
+    model, _ = walk_model
+    path = model.save(tmp_path / "walk.npz")
+    back = MotionModel.load(path)
+    np.testing.assert_array_equal(back.pca.components_, model.pca.components_)
+    assert back.training == model.training and back.activity == "walk"
+    np.testing.assert_allclose(back.pose([0.3], np.ones(model.n_components)).pose,
+                               model.pose([0.3], np.ones(model.n_components)).pose)  # fmt: skip
+
+
+def test_bad_model_file(tmp_path):
+    p = tmp_path / "x.npz"
+    p.write_bytes(b"not a zip")
+    with pytest.raises(MotionFileError, match="not an eigenmotion model"):
+        MotionModel.load(p)
+
+
+def test_trials_without_cycles_are_reported_and_skipped(tmp_path):
+    golf = data.trial("64_02").path
+    walks = [data.trial("07_01").path, data.trial("07_02").path]
+    with pytest.warns(UserWarning, match="64_02"):
+        _, report = learn([golf, *walks], "walk")
+    assert [s[0] for s in report.skipped] == [str(golf)]
+
+
+def test_golf_key_postures_and_acyclic_model():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        model, report = learn([data.trial(n).path for n in ("64_02", "64_03", "64_08")], "golf")
+    assert not model.cyclic and model.n_samples == 200
+    assert len(model.key_phases) == 4 and model.key_phases[0] == 0 and model.key_phases[-1] == 1
+    for seg in report.segments:
+        assert list(seg.keys) == sorted(seg.keys)
