@@ -35,11 +35,11 @@ class TrackerOptions:
 
     window: int = 3
     iterations: int = 10
-    sigma_root_m: float = 2e-3
-    sigma_root_rad: float = 5e-3
+    sigma_root_m: float = 5e-3
+    sigma_root_rad: float = 1e-2
     sigma_mu: float = 2e-5
-    sigma_alpha: float = 0.2
-    style_prior: float = 0.1
+    sigma_alpha: float = 0.02
+    style_prior: float = 1.0
     obs_weight_ratio: float = 1.0
     divergence_factor: float = 20.0
     init_phases: int = 12
@@ -274,7 +274,7 @@ class Tracker:
         if not np.all(np.isfinite(s)):
             return True
         alpha = s[: self.m]
-        if np.any(np.abs(alpha) > self.opt.max_style_sd * self._sd_alpha):
+        if np.sqrt(np.sum((alpha / self._sd_alpha) ** 2)) > self.opt.max_style_sd:
             return True
         if len(recent) >= 5 and per_frame > self.opt.divergence_factor * (np.median(recent) + 1.0):
             return True
