@@ -63,7 +63,7 @@ def test_window_jacobian_matches_finite_differences():
     term = JointProjectionTerm(cam, kp, np.arange(19), huber_px=None)
     tr = Tracker(model)
     frames = np.arange(3, 6)
-    pa, pb = tr._priors(3, np.array([0.1, 0.12]), np.zeros((2, 6)), np.zeros(3))
+    pa, pb = tr._priors(3, np.array([0.1, 0.12]), np.zeros((2, 6)), np.zeros(3), 30.0)
     fun = tr._window_fun([term], frames, pa, pb)
     s = np.concatenate([[0.1, -0.2, 0.05], [0.14, 0.16, 0.18], np.tile([0.1, 0.9, 0.2, 0.3, 0.05, -0.02], 3)])
     _r, jac = fun(s, True)

@@ -166,7 +166,7 @@ def _evaluate(args) -> int:
     for f in files:
         seq, _ = evaluate_sequence(
             model, f, _tracker_options(args), joints=args.joints, noise_px=args.noise_px, drop=args.drop,
-            seed=args.seed, view=args.view, skeleton=args.skeleton, every=args.every,
+            seed=args.seed, view=args.view, skeleton=args.skeleton, every=args.every, global_style=args.global_style,
         )  # fmt: skip
         results.append(seq)
         print(f"{f.name}: {seq.frames} frames, 2D {seq.mean_2d_px:.2f} px, 3D {seq.mean_3d_mm:.1f} mm, "
@@ -201,9 +201,50 @@ def register_evaluate(sub) -> None:
     p.add_argument("--view", choices=["side", "front", "diagonal", "back"], default="side")
     p.add_argument("--skeleton", choices=["own", "model"], default="own", help="bone lengths used by the tracker")
     p.add_argument("--every", type=int, default=1, help="use every k-th frame")
+    p.add_argument("--global", dest="global_style", action="store_true", help="refine with one style for the sequence")
     p.add_argument("--json")
     p.add_argument("--output", help="folder for per-sequence npz")
     p.set_defaults(run=_evaluate)
+
+
+def _bench(args) -> int:
+    from ..baselines import ParticleOptions
+    from ..evaluation.bench import run_bench
+
+    if args.model:
+        model = MotionModel.load(args.model)
+    else:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            model, _ = learn([t.path for t in data.select("walk") if t.subject not in {"35", "10"}], "walk")
+    paths = [Path(p) for p in args.mocap] if args.mocap else [data.trial("35_01").path, data.trial("07_01").path]
+    result = run_bench(
+        model, paths, every=args.every, seed=args.seed,
+        condensation=ParticleOptions(particles=args.particles, layers=1),
+        annealed=ParticleOptions(particles=args.annealed_particles, layers=args.layers),
+    )  # fmt: skip
+    lm = result["methods"]["lm"]
+    print(f"{len(paths)} sequences, every {args.every}. frame(s); same model, likelihood and initialisation")
+    print(f"{'method':16s}{'frames/s':>12s}{'3D mm':>10s}{'2D px':>9s}{'fps ratio LM/method':>22s}")
+    for name, r in result["methods"].items():
+        print(f"{name:16s}{r['fps']:12.1f}{r['mean_3d_mm']:10.1f}{r['mean_2d_px']:9.2f}{lm['fps'] / r['fps']:22.1f}")
+    print(f"speed-up of LM over the annealed particle filter: {result['speedup_vs_annealed_pf']:.1f}x")
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=2))
+    return 0
+
+
+def register_bench(sub) -> None:
+    p = sub.add_parser("bench", help="LM tracker vs no-prior and particle-filter baselines, one process")
+    p.add_argument("mocap", nargs="*", help="sequences (default: bundled 35_01 held out, 07_01 training)")
+    p.add_argument("--model", help="model file (default: learn the walk model from the bundled data)")
+    p.add_argument("--every", type=int, default=4, help="use every k-th frame (default 4: 30 fps)")
+    p.add_argument("--particles", type=int, default=2000, help="Condensation particles")
+    p.add_argument("--annealed-particles", type=int, default=500)
+    p.add_argument("--layers", type=int, default=5, help="annealing layers")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json")
+    p.set_defaults(run=_bench)
 
 
 def _demo(args) -> int:
@@ -238,9 +279,7 @@ def _demo(args) -> int:
 
 
 def eval_camera(seq) -> Camera:
-    import ast
-
-    d = ast.literal_eval(str(seq.arrays["camera"]))
+    d = json.loads(str(seq.arrays["camera"]))
     return Camera(np.array(d["K"]), np.array(d["R"]), np.array(d["t"]), d["width"], d["height"])
 
 
@@ -251,4 +290,6 @@ def register_demo(sub) -> None:
     p.set_defaults(run=_demo)
 
 
-REGISTRY = [register_info, register_learn, register_sample, register_report, register_evaluate, register_demo]
+REGISTRY = [
+    register_info, register_learn, register_sample, register_report, register_evaluate, register_bench, register_demo,
+]  # fmt: skip

@@ -8,6 +8,8 @@ every joint the canonical body model maps to, so retargeting error counts too.
 
 from __future__ import annotations
 
+import json
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,8 +21,11 @@ from ..cameras import Camera
 from ..io import load_motion
 from ..kinematics import forward_with_frames
 from ..models import MotionModel
+from ..motion import Motion
 from ..retarget import CANONICAL_JOINTS, FAMILY_MAPS, retarget, source_points
+from ..skeleton import Skeleton
 from ..tracking import JointProjectionTerm, Tracker, TrackerOptions, TrackResult
+from ..tracking.global_fit import fit_global
 
 PAPER9 = ("l_ankle", "r_ankle", "l_knee", "r_knee", "chest", "head", "l_shoulder", "l_elbow", "l_wrist")
 VIEWS = {"side": 90.0, "front": 0.0, "diagonal": 45.0, "back": 180.0}
@@ -100,6 +105,66 @@ def joint_angle_error(skel, truth_g, truth_angles, g, angles) -> NDArray:
     return np.arccos(cos)[:, moving]
 
 
+@dataclass
+class SyntheticSequence:
+    """A mocap sequence seen by a virtual camera: the tracker's input and the ground truth."""
+
+    path: str
+    family: str
+    fps: float
+    truth: NDArray  # (T, 19, 3) the file's own positions of the canonical joints
+    truth_canonical: Motion  # retargeted: the sequence's own skeleton and joint angles
+    camera: Camera
+    keypoints: NDArray  # (T, K, 2) observed, NaN = dropped
+    joints: NDArray  # (K,) canonical joint of each keypoint
+
+    @property
+    def n_frames(self) -> int:
+        return len(self.truth)
+
+    def term(self) -> JointProjectionTerm:
+        return JointProjectionTerm(self.camera, self.keypoints, self.joints)
+
+
+def synthetic_sequence(
+    path: str | Path, joints: str = "all", noise_px: float = 0.0, drop: float = 0.0, seed: int = 0,
+    view: str = "side", every: int = 1,
+) -> SyntheticSequence:  # fmt: skip
+    """Project a mocap file through the protocol's virtual camera, with optional noise and drops."""
+    motion = load_motion(path).without_leading_rest_frame()[::every]
+    fam, truth = source_points(motion)
+    truth_canon = retarget(motion).motion
+    cam = virtual_camera(truth, view)
+    if joints == "all":
+        sel = np.arange(len(CANONICAL_JOINTS))
+    elif joints == "paper9":
+        sel = np.array([CANONICAL_JOINTS.index(j) for j in PAPER9])
+    else:
+        raise ValueError(f"joints must be 'all' or 'paper9', got {joints!r}")
+    rng = np.random.default_rng(seed)
+    kp = cam.project(truth[:, sel]) + rng.normal(size=(len(truth), len(sel), 2)) * noise_px
+    if drop > 0:
+        kp[rng.random(kp.shape[:2]) < drop] = np.nan
+    return SyntheticSequence(str(path), fam, motion.fps, truth, truth_canon, cam, kp, sel)
+
+
+def score(seq: SyntheticSequence, result: TrackResult, seconds: float) -> SequenceResult:
+    """The protocol's three errors of a tracked sequence."""
+    cam, truth, truth_canon = seq.camera, seq.truth, seq.truth_canonical
+    skel = result.skeleton
+    e2d = np.linalg.norm(cam.project(result.joints3d) - cam.project(truth), axis=-1)
+    e3d = np.linalg.norm(result.joints3d - truth, axis=-1) * 1000.0
+    g_true = np.concatenate([truth_canon.root_position, truth_canon.root_rotation], axis=1)
+    eang = joint_angle_error(skel, g_true, truth_canon.angles, result.g, result.angles)
+    names = [FAMILY_MAPS[seq.family][c] for c in CANONICAL_JOINTS]
+    return SequenceResult(
+        seq.path, seq.n_frames, seq.fps, float(e2d.mean()), float(e3d.mean()), float(eang.mean()), seconds,
+        result.reinitialised,
+        {"joint_names": np.array(names), "joints3d": result.joints3d, "joints3d_true": truth,
+         "alpha": result.alpha, "mu": result.mu, "g": result.g, "camera": np.array(json.dumps(cam.to_dict()))},
+    )  # fmt: skip
+
+
 def evaluate_sequence(
     model: MotionModel,
     path: str | Path,
@@ -111,37 +176,48 @@ def evaluate_sequence(
     view: str = "side",
     skeleton: str = "own",
     every: int = 1,
+    global_style: bool = False,
 ) -> tuple[SequenceResult, TrackResult]:
-    """Track one mocap sequence from its virtual 2D projections and measure the errors."""
-    import time
+    """Track one mocap sequence from its virtual 2D projections and measure the errors.
 
-    motion = load_motion(path).without_leading_rest_frame()[::every]
-    fam, truth = source_points(motion)
-    truth_canon = retarget(motion).motion
-    skel = truth_canon.skeleton if skeleton == "own" else model.skeleton
-    cam = virtual_camera(truth, view)
-    uv_true = cam.project(truth)
-    sel = np.arange(len(CANONICAL_JOINTS)) if joints == "all" else np.array([CANONICAL_JOINTS.index(j) for j in PAPER9])
-    rng = np.random.default_rng(seed)
-    kp = uv_true[:, sel] + rng.normal(size=uv_true[:, sel].shape) * noise_px
-    if drop > 0:
-        kp[rng.random(kp.shape[:2]) < drop] = np.nan
-    term = JointProjectionTerm(cam, kp, sel)
+    ``skeleton="own"`` tracks with the sequence's own bone lengths; ``"model"`` with the
+    model's mean skeleton scaled to the subject's height (an estimated scale).
+    """
+    seq = synthetic_sequence(path, joints, noise_px, drop, seed, view, every)
+    if skeleton == "own":
+        skel = seq.truth_canonical.skeleton
+    elif skeleton == "model":
+        skel = scaled_skeleton(model, seq, options)
+    else:
+        raise ValueError(f"skeleton must be 'own' or 'model', got {skeleton!r}")
     started = time.perf_counter()
-    result = Tracker(model, skel, options or TrackerOptions()).track([term], len(motion), motion.fps)
-    seconds = time.perf_counter() - started
-    e2d = np.linalg.norm(cam.project(result.joints3d) - uv_true, axis=-1)
-    e3d = np.linalg.norm(result.joints3d - truth, axis=-1) * 1000.0
-    g_true = np.concatenate([truth_canon.root_position, truth_canon.root_rotation], axis=1)
-    eang = joint_angle_error(skel, g_true, truth_canon.angles, result.g, result.angles)
-    names = [FAMILY_MAPS[fam][c] for c in CANONICAL_JOINTS]
-    seq = SequenceResult(
-        str(path), len(motion), motion.fps, float(e2d.mean()), float(e3d.mean()), float(eang.mean()), seconds,
-        result.reinitialised,
-        {"joint_names": np.array(names), "joints3d": result.joints3d, "joints3d_true": truth,
-         "alpha": result.alpha, "mu": result.mu, "g": result.g, "camera": np.array(str(cam.to_dict()))},
-    )  # fmt: skip
-    return seq, result
+    tracker = Tracker(model, skel, options or TrackerOptions())
+    result = tracker.track([seq.term()], seq.n_frames, seq.fps)
+    if global_style:
+        result = fit_global(tracker, [seq.term()], result)
+    return score(seq, result, time.perf_counter() - started), result
+
+
+def scale_skeleton(base: Skeleton, scale: float) -> Skeleton:
+    return Skeleton(base.names, base.parents, base.offsets * scale, base.joint_axes, limits=base.limits,
+                    family=base.family)  # fmt: skip
+
+
+def scaled_skeleton(model: MotionModel, seq: SyntheticSequence, options: TrackerOptions | None = None) -> Skeleton:
+    """The model's mean skeleton with a scale estimated from the 2D joints of the first frames.
+
+    Scales from 0.8 to 1.2 are tried; each is fitted to the first window (phase, heading, root
+    and style from the automatic initialisation) and the lowest observation energy wins. Under
+    perspective, size and distance trade off, so the estimate is only as good as the
+    perspective cues in the first frames.
+    """
+    best = (np.inf, 1.0)
+    for scale in np.linspace(0.8, 1.2, 9):
+        tracker = Tracker(model, scale_skeleton(model.skeleton, float(scale)), options or TrackerOptions())
+        cost = tracker.initial_cost([seq.term()], seq.n_frames, seq.fps)
+        if cost < best[0]:
+            best = (cost, float(scale))
+    return scale_skeleton(model.skeleton, best[1])
 
 
 def aggregate(results: list[SequenceResult]) -> dict:

@@ -19,26 +19,31 @@ from ..kinematics import forward, forward_with_jacobian
 from ..models import MotionModel
 from ..motion import Motion
 from ..skeleton import Skeleton
+from .fused import projection_window
 from .lm import LMOptions, levenberg_marquardt
+from .terms import JointProjectionTerm
 
 
 @dataclass(frozen=True)
 class TrackerOptions:
     """Window size, iteration count and the prior weights of eq. 10, as standard deviations.
 
-    ``sigma_*`` are the expected sizes of a second difference per frame (root position in
-    metres, root angles in radians, phase), and of the change of style between windows;
-    the weights are their inverse variances. ``style_prior`` adds the PPCA prior on alpha
-    (in units of its standard deviations); ``obs_weight_ratio`` scales the observation
-    weights against all priors (the paper's w_type / w_s).
+    The smoothness priors are stated in physical units so that they mean the same at any
+    frame rate: ``sigma_*_accel`` are the expected accelerations of the root position (m/s^2),
+    root angles (rad/s^2) and phase (1/s^2) — a second difference over frames of length dt is
+    ``accel * dt^2`` — and ``sigma_alpha_rate`` is the random-walk rate of the style (per
+    sqrt(s)), so that its change between consecutive windows has sd ``rate * sqrt(dt)``.
+    The weights are the inverse variances. ``style_prior`` adds the PPCA prior on alpha (in
+    units of its standard deviations); ``obs_weight_ratio`` scales the observation weights
+    against all priors (the paper's w_type / w_s).
     """
 
     window: int = 3
     iterations: int = 10
-    sigma_root_m: float = 5e-3
-    sigma_root_rad: float = 1e-2
-    sigma_mu: float = 2e-5
-    sigma_alpha: float = 0.02
+    sigma_root_accel: float = 72.0
+    sigma_rot_accel: float = 144.0
+    sigma_mu_accel: float = 0.29
+    sigma_alpha_rate: float = 0.22
     style_prior: float = 1.0
     obs_weight_ratio: float = 1.0
     divergence_factor: float = 20.0
@@ -96,14 +101,21 @@ class Tracker:
             return pe, pos, jac
         return pe, forward(self.skel, g[:, :3], g[:, 3:], pe.pose), None
 
-    def _priors(self, f: int, prev_mu: NDArray, prev_g: NDArray, alpha_hat: NDArray | None):
+    def frame_weights(self, fps: float) -> tuple[float, NDArray, float]:
+        """Square-root prior weights per frame at ``fps``: phase, root pose (6,), style change."""
+        o = self.opt
+        dt2 = 1.0 / fps**2
+        w_mu = 1.0 / (o.sigma_mu_accel * dt2)
+        w_g = np.array([1.0 / (o.sigma_root_accel * dt2)] * 3 + [1.0 / (o.sigma_rot_accel * dt2)] * 3)
+        return w_mu, w_g, 1.0 / (o.sigma_alpha_rate / np.sqrt(fps))
+
+    def _priors(self, f: int, prev_mu: NDArray, prev_g: NDArray, alpha_hat: NDArray | None, fps: float):
         """Linear prior residuals A s - b over the window state s = [alpha, mu (f), g (6f)]."""
-        m, o = self.m, self.opt
+        m = self.m
         n_state = m + f + 6 * f
         rows: list[NDArray] = []
         rhs: list = []
-        w_mu = 1.0 / o.sigma_mu
-        w_g = np.array([1.0 / o.sigma_root_m] * 3 + [1.0 / o.sigma_root_rad] * 3)
+        w_mu, w_g, w_alpha = self.frame_weights(fps)
         hist_mu = list(prev_mu)
         hist_g = list(prev_g)
         for j in range(f):
@@ -132,15 +144,17 @@ class Tracker:
         rhs.append(np.zeros(m))
         if alpha_hat is not None:
             a = np.zeros((m, n_state))
-            a[:, :m] = np.eye(m) / o.sigma_alpha
+            a[:, :m] = np.eye(m) * w_alpha
             rows.append(a)
-            rhs.append(alpha_hat / o.sigma_alpha)
+            rhs.append(alpha_hat * w_alpha)
         return np.concatenate(rows), np.concatenate([np.atleast_1d(np.asarray(r, float)) for r in rhs])
 
-    def _window_fun(self, terms, frames: NDArray, prior_a: NDArray, prior_b: NDArray):
+    def _window_fun(self, terms, frames: NDArray, prior_a: NDArray, prior_b: NDArray, fused: bool = True):
         m, f = self.m, len(frames)
         n_state = m + f + 6 * f
         ratio = np.sqrt(self.opt.obs_weight_ratio)
+        if fused and len(terms) == 1 and type(terms[0]) is JointProjectionTerm and terms[0].huber_px is None:
+            return self._fused_fun(terms[0], frames, prior_a, prior_b, ratio)
 
         def fun(s: NDArray, with_jac: bool):
             alpha, mu, g = s[:m], s[m : m + f], s[m + f :].reshape(f, 6)
@@ -161,6 +175,32 @@ class Tracker:
                     jacs.append(ratio * full.reshape(-1, n_state))
             r_all = np.concatenate(res)
             return r_all, (np.concatenate(jacs) if with_jac else None)
+
+        return fun
+
+    def _fused_fun(self, term: JointProjectionTerm, frames: NDArray, prior_a: NDArray, prior_b: NDArray, ratio: float):
+        m, f = self.m, len(frames)
+        n_state = m + f + 6 * f
+        n_obs = 2 * f * len(term.joints)
+        arrays = self.skel.kernel_arrays()
+        cam = term.camera
+        target = np.ascontiguousarray(term._target[frames])
+        sw = np.ascontiguousarray(term._sqrt_w[frames] * ratio)
+        joints = np.ascontiguousarray(term.joints, dtype=np.int64)
+        basis = self.model.pca._basis
+        cyclic = self.model.cyclic
+        n_prior = len(prior_a)
+
+        def fun(s: NDArray, with_jac: bool):
+            r = np.empty(n_prior + n_obs)
+            r[:n_prior] = prior_a @ s - prior_b
+            jac = np.empty((n_prior + n_obs, n_state)) if with_jac else np.empty((1, 1))
+            projection_window(basis, cyclic, *arrays, cam.K, cam.R_cam_world, cam.t_cam_world, target, sw, joints,
+                              s, m, f, with_jac, r[n_prior:], jac[n_prior:] if with_jac else jac)  # fmt: skip
+            if not with_jac:
+                return r, None
+            jac[:n_prior] = prior_a
+            return r, jac
 
         return fun
 
@@ -213,7 +253,7 @@ class Tracker:
                 mu, g = self._shift(s_prev, f)
             s0 = np.concatenate([alpha, mu, g.reshape(-1)])
             hist = slice(max(0, t - 2), t)
-            pa, pb = self._priors(f, out_mu[hist], out_g[hist], alpha_hat)
+            pa, pb = self._priors(f, out_mu[hist], out_g[hist], alpha_hat, fps)
             fun = self._window_fun(terms, frames, pa, pb)
             res = levenberg_marquardt(fun, s0, lm_opt)
             per_frame = res.cost / f
@@ -280,10 +320,19 @@ class Tracker:
             return True
         return False
 
+    def initial_cost(self, terms, n_frames: int, fps: float) -> float:
+        """Energy of the best automatic start on the first window (see :meth:`initialise`)."""
+        return self._initial_search(terms, n_frames, fps)[0]
+
     def initialise(self, terms, n_frames: int, fps: float) -> tuple[NDArray, NDArray]:
         """Automatic start (no clicks): grid over initial phase and heading, each refined on
         the first window with the mean style; the best becomes the start, phase advancing at
         the model's mean rate (cyclic) or linearly over the sequence (acyclic)."""
+        _, s = self._initial_search(terms, n_frames, fps)
+        assert s is not None
+        return self._start_from(s, n_frames, fps)
+
+    def _initial_search(self, terms, n_frames: int, fps: float) -> tuple[float, NDArray | None]:
         o = self.opt
         f = min(max(1, o.window), n_frames)
         frames = np.arange(f)
@@ -291,7 +340,7 @@ class Tracker:
         root_guess = self._root_guess(terms)
         phases = np.arange(o.init_phases) / o.init_phases if self.model.cyclic else [0.0]
         headings = np.arange(o.init_headings) * 2 * np.pi / o.init_headings
-        pa, pb = self._priors(f, np.zeros(0), np.zeros((0, 6)), None)
+        pa, pb = self._priors(f, np.zeros(0), np.zeros((0, 6)), None, fps)
         fun = self._window_fun(terms, frames, pa, pb)
         best: tuple[float, NDArray | None] = (np.inf, None)
         for ph in phases:
@@ -301,16 +350,17 @@ class Tracker:
                 res = levenberg_marquardt(fun, s0, LMOptions(max_iterations=6))
                 if res.cost < best[0]:
                     best = (res.cost, res.x)
-        s = best[1]
-        assert s is not None
+        return best
+
+    def _start_from(self, s: NDArray, n_frames: int, fps: float) -> tuple[NDArray, NDArray]:
+        f = min(max(1, self.opt.window), n_frames)
+        rate = self._rate(n_frames, fps)
         mu0 = s[self.m] + rate * np.arange(n_frames)
         g0 = np.tile(s[self.m + f : self.m + f + 6], (n_frames, 1))
         return mu0, g0
 
     def _root_guess(self, terms) -> NDArray:
         """Root position from the first frame's 2D keypoints and the model's body height."""
-        from .terms import JointProjectionTerm
-
         for term in terms:
             if isinstance(term, JointProjectionTerm):
                 kp = term.keypoints[0]

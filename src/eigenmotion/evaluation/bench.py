@@ -1,0 +1,59 @@
+"""LM tracker against the baselines, in one process, on the same sequences and likelihood."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ..baselines import ParticleOptions, track_no_prior, track_particles
+from ..models import MotionModel
+from ..tracking import Tracker, TrackerOptions
+from .protocol import SequenceResult, aggregate, score, synthetic_sequence
+
+
+def run_bench(
+    model: MotionModel, paths: Sequence[str | Path], every: int = 4, seed: int = 0,
+    condensation: ParticleOptions = ParticleOptions(particles=2000, layers=1),
+    annealed: ParticleOptions = ParticleOptions(particles=500, layers=5),
+    options: TrackerOptions | None = None,
+) -> dict:  # fmt: skip
+    """Frames/s and 3D error of each method. All methods start from the same automatic
+    initialisation (phase, heading and root of the LM tracker's start search)."""
+    per_method: dict[str, list[SequenceResult]] = {"lm": [], "no_prior": [], "condensation": [], "annealed_pf": []}
+    rng = np.random.default_rng(seed)
+    for path in paths:
+        seq = synthetic_sequence(path, every=every, seed=seed)
+        skel = seq.truth_canonical.skeleton
+        term = seq.term()
+        tracker = Tracker(model, skel, options or TrackerOptions())
+        started = time.perf_counter()
+        mu0, g0 = tracker.initialise([term], seq.n_frames, seq.fps)
+        init_s = time.perf_counter() - started
+        started = time.perf_counter()
+        res = tracker.track([term], seq.n_frames, seq.fps, mu0=mu0, g0=g0)
+        per_method["lm"].append(score(seq, res, time.perf_counter() - started + init_s))
+        x0 = np.concatenate([g0[0], model.pose(mu0[:1], np.zeros(model.n_components)).pose[0]])
+        started = time.perf_counter()
+        res = track_no_prior(skel, [term], x0, seq.n_frames, seq.fps)
+        per_method["no_prior"].append(score(seq, res, time.perf_counter() - started + init_s))
+        rate = float(mu0[1] - mu0[0]) if len(mu0) > 1 else 0.0
+        for name, popt in (("condensation", condensation), ("annealed_pf", annealed)):
+            started = time.perf_counter()
+            res = track_particles(model, skel, [term], seq.n_frames, seq.fps, float(mu0[0]), g0[0], rate, rng, popt)
+            per_method[name].append(score(seq, res, time.perf_counter() - started + init_s))
+    methods = {}
+    for name, results in per_method.items():
+        agg = aggregate(results)
+        methods[name] = {"fps": agg["fps"], "mean_3d_mm": agg["mean_3d_mm"], "mean_2d_px": agg["mean_2d_px"],
+                         "frames": agg["frames"]}  # fmt: skip
+    return {
+        "methods": methods,
+        "speedup_vs_annealed_pf": methods["lm"]["fps"] / max(methods["annealed_pf"]["fps"], 1e-12),
+        "speedup_vs_condensation": methods["lm"]["fps"] / max(methods["condensation"]["fps"], 1e-12),
+        "sequences": [str(p) for p in paths],
+        "every": every,
+        "particles": {"condensation": condensation.particles, "annealed_pf": [annealed.particles, annealed.layers]},
+    }
