@@ -75,7 +75,7 @@ def projection_window(
     r_out,
     j_out,
 ):  # pragma: no cover - compiled
-    n_basis, n_samples, n_dofs = basis.shape
+    _n_basis, n_samples, n_dofs = basis.shape
     n_kp = joints.shape[0]
     n_joints = parents.shape[0]
     idx = np.empty(4, np.int64)

@@ -34,8 +34,11 @@ class TrackerOptions:
     ``accel * dt^2`` — and ``sigma_alpha_rate`` is the random-walk rate of the style (per
     sqrt(s)), so that its change between consecutive windows has sd ``rate * sqrt(dt)``.
     The weights are the inverse variances. ``style_prior`` adds the PPCA prior on alpha (in
-    units of its standard deviations); ``obs_weight_ratio`` scales the observation weights
-    against all priors (the paper's w_type / w_s).
+    units of its standard deviations). ``cadence_prior`` (cyclic models) pulls the phase rate
+    towards the training cycles' mean rate, in units of their spread (floored at 20 %); it
+    keeps the first windows, which have no history yet, from settling on a half- or
+    double-speed phase. ``obs_weight_ratio`` scales the observation weights against all priors
+    (the paper's w_type / w_s).
     """
 
     window: int = 3
@@ -45,6 +48,7 @@ class TrackerOptions:
     sigma_mu_accel: float = 0.29
     sigma_alpha_rate: float = 0.22
     style_prior: float = 1.0
+    cadence_prior: float = 1.0
     obs_weight_ratio: float = 1.0
     divergence_factor: float = 20.0
     init_phases: int = 12
@@ -138,6 +142,22 @@ class Tracker:
             rhs.append([b_mu])
             rows.append(a_g)
             rhs.append(b_g)
+        if self.model.cyclic and self.opt.cadence_prior > 0:
+            rate, sd = self._cadence(fps)
+            w = np.sqrt(self.opt.cadence_prior) / sd
+            for j in range(f):
+                # (mu_j - mu_{j-1} - rate) / sd, the previous phase possibly fixed history
+                a = np.zeros(n_state)
+                a[m + j] = w
+                b = w * rate
+                if j >= 1:
+                    a[m + j - 1] = -w
+                elif len(hist_mu):
+                    b += w * hist_mu[-1]
+                else:
+                    continue
+                rows.append(a[None])
+                rhs.append([b])
         a_alpha = np.zeros((m, n_state))
         a_alpha[:, :m] = np.eye(m) * np.sqrt(self.opt.style_prior) / self._sd_alpha
         rows.append(a_alpha)
@@ -284,6 +304,14 @@ class Tracker:
         angles = self.model.pose(out_mu, out_alpha).pose
         joints = forward(self.skel, out_g[:, :3], out_g[:, 3:], angles)
         return TrackResult(out_alpha, out_mu, out_g, angles, joints, cost, iters, self.skel, fps, reinit)
+
+    def _cadence(self, fps: float) -> tuple[float, float]:
+        """Mean phase advance per frame of the training cycles and its spread (>= 20 %)."""
+        d = self.model.durations
+        mean = float(np.mean(d)) if d is not None and len(d) else 1.0
+        rel = float(np.std(d) / mean) if d is not None and len(d) > 1 else 0.0
+        rate = 1.0 / (mean * fps)
+        return rate, rate * max(rel, 0.2)
 
     def _rate(self, n_frames: int, fps: float) -> float:
         """Initial phase advance per frame: the model's mean cycle duration, or the whole sequence."""
