@@ -7,7 +7,6 @@ axis points down (``look_at`` builds one).
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,7 +18,7 @@ from .errors import MotionFileError
 
 @dataclass(frozen=True)
 class Camera:
-    """A pinhole camera (no distortion).
+    """A pinhole camera with optional radial-tangential (OpenCV) distortion.
 
     Parameters
     ----------
@@ -29,6 +28,9 @@ class Camera:
         Metres.
     width, height : int
         Image size in pixels.
+    dist : ndarray, shape (5,), optional
+        OpenCV distortion ``k1, k2, p1, p2, k3`` (shorter vectors are zero-padded).
+    name : str
     """
 
     K: NDArray
@@ -36,6 +38,8 @@ class Camera:
     t_cam_world: NDArray
     width: int = 640
     height: int = 480
+    dist: NDArray | None = None
+    name: str = "cam"
 
     def __post_init__(self) -> None:
         k = np.asarray(self.K, float)
@@ -51,6 +55,13 @@ class Camera:
             raise ValueError("R_cam_world must be a rotation matrix")
         if self.width <= 0 or self.height <= 0:
             raise ValueError(f"image size must be positive, got {self.width} x {self.height}")
+        if self.dist is not None:
+            d = np.zeros(5)
+            given = np.asarray(self.dist, float).reshape(-1)[:5]
+            if not np.all(np.isfinite(given)):
+                raise ValueError("distortion coefficients must be finite")
+            d[: len(given)] = given
+            object.__setattr__(self, "dist", d if np.any(d) else None)
         object.__setattr__(self, "K", k)
         object.__setattr__(self, "R_cam_world", r)
         object.__setattr__(self, "t_cam_world", t)
@@ -62,26 +73,46 @@ class Camera:
     def to_camera(self, points: NDArray) -> NDArray:
         return np.asarray(points, float) @ self.R_cam_world.T + self.t_cam_world
 
+    @property
+    def distorted(self) -> bool:
+        return self.dist is not None
+
     def project(self, points: NDArray) -> NDArray:
         """Pixels (..., 2) of world points (..., 3)."""
-        pc = self.to_camera(points)
-        z = pc[..., 2:3]
-        return np.concatenate(
-            [self.K[0, 0] * pc[..., 0:1] / z + self.K[0, 2], self.K[1, 1] * pc[..., 1:2] / z + self.K[1, 2]], -1
-        )
+        return self.project_with_jacobian(points, jacobian=False)[0]
 
-    def project_with_jacobian(self, points: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    def project_with_jacobian(self, points: NDArray, jacobian: bool = True) -> tuple[NDArray, NDArray, NDArray]:
         """Pixels (..., 2), d pixel / d world point (..., 2, 3) and depth (...,)."""
         pc = self.to_camera(points)
         x, y, z = pc[..., 0], pc[..., 1], pc[..., 2]
-        fx, fy = self.K[0, 0], self.K[1, 1]
         iz = 1.0 / z
-        uv = np.stack([fx * x * iz + self.K[0, 2], fy * y * iz + self.K[1, 2]], -1)
-        d_cam = np.zeros(pc.shape[:-1] + (2, 3))
-        d_cam[..., 0, 0] = fx * iz
-        d_cam[..., 0, 2] = -fx * x * iz * iz
-        d_cam[..., 1, 1] = fy * iz
-        d_cam[..., 1, 2] = -fy * y * iz * iz
+        xn, yn = x * iz, y * iz
+        fx, fy = self.K[0, 0], self.K[1, 1]
+        # d(normalised) / d(camera point)
+        dn = np.zeros(pc.shape[:-1] + (2, 3))
+        dn[..., 0, 0] = iz
+        dn[..., 0, 2] = -xn * iz
+        dn[..., 1, 1] = iz
+        dn[..., 1, 2] = -yn * iz
+        if self.dist is not None:
+            k1, k2, p1, p2, k3 = self.dist
+            r2 = xn * xn + yn * yn
+            radial = 1 + k1 * r2 + k2 * r2**2 + k3 * r2**3
+            xd = xn * radial + 2 * p1 * xn * yn + p2 * (r2 + 2 * xn * xn)
+            yd = yn * radial + p1 * (r2 + 2 * yn * yn) + 2 * p2 * xn * yn
+            drad = k1 + 2 * k2 * r2 + 3 * k3 * r2**2  # d radial / d r2
+            dd = np.empty(pc.shape[:-1] + (2, 2))
+            dd[..., 0, 0] = radial + xn * drad * 2 * xn + 2 * p1 * yn + p2 * 6 * xn
+            dd[..., 0, 1] = xn * drad * 2 * yn + 2 * p1 * xn + p2 * 2 * yn
+            dd[..., 1, 0] = yn * drad * 2 * xn + p1 * 2 * xn + 2 * p2 * yn
+            dd[..., 1, 1] = radial + yn * drad * 2 * yn + p1 * 6 * yn + 2 * p2 * xn
+            dn = dd @ dn
+        else:
+            xd, yd = xn, yn
+        uv = np.stack([fx * xd + self.K[0, 2], fy * yd + self.K[1, 2]], -1)
+        if not jacobian:
+            return uv, dn[..., :0, :], z
+        d_cam = dn * np.array([fx, fy])[:, None]
         return uv, d_cam @ self.R_cam_world, z
 
     # --------------------------------------------------------------- building
@@ -104,27 +135,27 @@ class Camera:
 
     # ------------------------------------------------------------------ files
     def to_dict(self) -> dict:
-        return {"K": self.K.tolist(), "R": self.R_cam_world.tolist(), "t": self.t_cam_world.tolist(),
-                "width": self.width, "height": self.height}  # fmt: skip
+        d = {"name": self.name, "K": self.K.tolist(), "R": self.R_cam_world.tolist(), "t": self.t_cam_world.tolist(),
+             "width": self.width, "height": self.height}  # fmt: skip
+        if self.dist is not None:
+            d["dist"] = self.dist.tolist()
+        return d
 
     def save(self, path: str | Path) -> None:
-        Path(path).write_text(json.dumps(self.to_dict(), indent=2))
+        """Write JSON (``.json``), OpenCV YAML (``.yml``/``.yaml``) or a one-camera TOML rig."""
+        from .io.camera_files import write_cameras
+
+        write_cameras(path, [self])
 
     @classmethod
-    def load(cls, path: str | Path) -> Camera:
-        """Read a camera JSON file: ``K``, ``R``, ``t`` (world to camera), ``width``, ``height``."""
-        p = Path(path)
-        if not p.is_file():
-            raise MotionFileError("camera file not found", p)
-        try:
-            d = json.loads(p.read_text())
-        except json.JSONDecodeError as exc:
-            raise MotionFileError(f"not JSON: {exc.msg}", p, exc.lineno) from exc
-        for key in ("K", "R", "t"):
-            if key not in d:
-                raise MotionFileError(f"camera file lacks field {key!r}", p)
-        try:
-            return cls(np.array(d["K"], float), np.array(d["R"], float), np.array(d["t"], float).reshape(3),
-                       int(d.get("width", 640)), int(d.get("height", 480)))  # fmt: skip
-        except (ValueError, TypeError) as exc:
-            raise MotionFileError(f"bad camera field: {exc}", p) from exc
+    def load(cls, path: str | Path, name: str | None = None) -> Camera:
+        """Read a camera: eigenmotion / OpenCV JSON, OpenCV YAML, or a camera of a TOML rig."""
+        from .io.camera_files import read_cameras
+
+        cams = read_cameras(path)
+        if name is None:
+            return cams[0]
+        for c in cams:
+            if c.name == name:
+                return c
+        raise MotionFileError(f"no camera named {name!r} (cameras: {', '.join(c.name for c in cams)})", path)

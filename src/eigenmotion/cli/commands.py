@@ -207,6 +207,63 @@ def register_evaluate(sub) -> None:
     p.set_defaults(run=_evaluate)
 
 
+def _track(args) -> int:
+    from ..evaluation.protocol import scale_skeleton
+    from ..io.keypoints import read_keypoints
+    from ..tracking import JointProjectionTerm, Tracker
+
+    model = MotionModel.load(args.model)
+    cam = Camera.load(args.camera)
+    kp = read_keypoints(args.keypoints, args.layout, image_size=(cam.width, cam.height))
+    kp.check_image(cam.width, cam.height, args.keypoints)
+    if kp.missing_frames:
+        print(f"warning: {len(kp.missing_frames)} frames without a detection (first {kp.missing_frames[:5]}); "
+              "tracked through by the motion model", file=sys.stderr)  # fmt: skip
+    skel = model.skeleton
+    if args.height:
+        skel = scale_skeleton(skel, args.height / float(np.ptp(skel.rest_positions()[:, 1])))
+    term = JointProjectionTerm(cam, kp.points, kp.joints, kp.confidence, huber_px=args.robust)
+    tracker = Tracker(model, skel, _tracker_options(args))
+    result = tracker.track([term], len(kp.points), args.fps, progress=_progress("tracking"))
+    out = Path(args.output)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_bvh(result.motion(), out.with_suffix(".bvh"))
+    np.savez(out.with_suffix(".npz"), alpha=result.alpha, mu=result.mu, g=result.g, joints3d=result.joints3d,
+             joint_names=np.array(result.skeleton.names), cost=result.cost, reinitialised=np.array(result.reinitialised))  # fmt: skip
+    summary = {
+        "frames": len(result.mu), "fps": args.fps, "layout": kp.layout, "missing_frames": kp.missing_frames,
+        "reinitialised_frames": result.reinitialised, "mean_cost_px2": float(result.cost.mean()),
+        "alpha": result.alpha.tolist(), "mu": result.mu.tolist(), "g": result.g.tolist(),
+        "joints3d": result.joints3d.round(5).tolist(), "cost": result.cost.tolist(),
+    }  # fmt: skip
+    out.with_suffix(".json").write_text(json.dumps(summary))
+    if args.overlay:
+        from ..viz.report import overlay_strip
+
+        overlay_strip(
+            cam, result.joints3d, term.keypoints, result.skeleton.parents, out.with_name(out.name + "_overlay.png")
+        )
+    print(f"tracked {len(result.mu)} frames; mean cost {result.cost.mean():.2f} px^2 per frame"
+          + (f"; windows re-initialised at frames {result.reinitialised[:10]}" if result.reinitialised else ""))  # fmt: skip
+    print(f"wrote {out.with_suffix('.bvh')}, {out.with_suffix('.npz')}, {out.with_suffix('.json')}")
+    return 0
+
+
+def register_track(sub) -> None:
+    p = sub.add_parser("track", help="track 2D keypoints (COCO-17, OpenPose BODY_25, MediaPipe-33) in 3D")
+    p.add_argument("model")
+    p.add_argument("--keypoints", required=True, help="keypoint JSON file (or folder of OpenPose JSON)")
+    p.add_argument("--camera", required=True, help="camera file (.json, OpenCV .yml, .toml rig)")
+    p.add_argument("-o", "--output", required=True, help="output path prefix")
+    p.add_argument("--layout", choices=["coco17", "body25", "mediapipe33"])
+    p.add_argument("--fps", type=float, default=30.0, help="frame rate of the keypoints")
+    p.add_argument("--height", type=float, help="subject height (m) to scale the model's skeleton")
+    p.add_argument("--robust", type=float, default=None, metavar="PX", help="Huber loss threshold (pixels)")
+    p.add_argument("--overlay", action="store_true", help="also write an overlay strip PNG")
+    _add_tracking_options(p)
+    p.set_defaults(run=_track)
+
+
 def _bench(args) -> int:
     from ..baselines import ParticleOptions
     from ..evaluation.bench import run_bench
@@ -222,6 +279,7 @@ def _bench(args) -> int:
         model, paths, every=args.every, seed=args.seed,
         condensation=ParticleOptions(particles=args.particles, layers=1),
         annealed=ParticleOptions(particles=args.annealed_particles, layers=args.layers),
+        noise_px=args.noise_px, drop=args.drop,
     )  # fmt: skip
     lm = result["methods"]["lm"]
     print(f"{len(paths)} sequences, every {args.every}. frame(s); same model, likelihood and initialisation")
@@ -242,6 +300,8 @@ def register_bench(sub) -> None:
     p.add_argument("--particles", type=int, default=2000, help="Condensation particles")
     p.add_argument("--annealed-particles", type=int, default=500)
     p.add_argument("--layers", type=int, default=5, help="annealing layers")
+    p.add_argument("--noise-px", type=float, default=0.0)
+    p.add_argument("--drop", type=float, default=0.0)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json")
     p.set_defaults(run=_bench)
@@ -291,5 +351,6 @@ def register_demo(sub) -> None:
 
 
 REGISTRY = [
-    register_info, register_learn, register_sample, register_report, register_evaluate, register_bench, register_demo,
+    register_info, register_learn, register_sample, register_report, register_track, register_evaluate,
+    register_bench, register_demo,
 ]  # fmt: skip

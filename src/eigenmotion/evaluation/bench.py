@@ -16,16 +16,18 @@ from .protocol import SequenceResult, aggregate, score, synthetic_sequence
 
 def run_bench(
     model: MotionModel, paths: Sequence[str | Path], every: int = 4, seed: int = 0,
-    condensation: ParticleOptions = ParticleOptions(particles=2000, layers=1),
-    annealed: ParticleOptions = ParticleOptions(particles=500, layers=5),
-    options: TrackerOptions | None = None,
+    condensation: ParticleOptions | None = None, annealed: ParticleOptions | None = None,
+    options: TrackerOptions | None = None, noise_px: float = 0.0, drop: float = 0.0,
 ) -> dict:  # fmt: skip
     """Frames/s and 3D error of each method. All methods start from the same automatic
-    initialisation (phase, heading and root of the LM tracker's start search)."""
+    initialisation (phase, heading and root of the LM tracker's start search), whose time
+    is counted for every method."""
+    condensation = condensation or ParticleOptions(particles=2000, layers=1)
+    annealed = annealed or ParticleOptions(particles=500, layers=5)
     per_method: dict[str, list[SequenceResult]] = {"lm": [], "no_prior": [], "condensation": [], "annealed_pf": []}
     rng = np.random.default_rng(seed)
     for path in paths:
-        seq = synthetic_sequence(path, every=every, seed=seed)
+        seq = synthetic_sequence(path, every=every, seed=seed, noise_px=noise_px, drop=drop)
         skel = seq.truth_canonical.skeleton
         term = seq.term()
         tracker = Tracker(model, skel, options or TrackerOptions())
@@ -54,6 +56,8 @@ def run_bench(
         "speedup_vs_annealed_pf": methods["lm"]["fps"] / max(methods["annealed_pf"]["fps"], 1e-12),
         "speedup_vs_condensation": methods["lm"]["fps"] / max(methods["condensation"]["fps"], 1e-12),
         "sequences": [str(p) for p in paths],
+        "noise_px": noise_px,
+        "drop": drop,
         "every": every,
         "particles": {"condensation": condensation.particles, "annealed_pf": [annealed.particles, annealed.layers]},
     }

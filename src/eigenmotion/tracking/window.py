@@ -173,7 +173,13 @@ class Tracker:
         m, f = self.m, len(frames)
         n_state = m + f + 6 * f
         ratio = np.sqrt(self.opt.obs_weight_ratio)
-        if fused and len(terms) == 1 and type(terms[0]) is JointProjectionTerm and terms[0].huber_px is None:
+        if (
+            fused
+            and len(terms) == 1
+            and type(terms[0]) is JointProjectionTerm
+            and terms[0].huber_px is None
+            and not terms[0].camera.distorted
+        ):
             return self._fused_fun(terms[0], frames, prior_a, prior_b, ratio)
 
         def fun(s: NDArray, with_jac: bool):
@@ -216,7 +222,7 @@ class Tracker:
             r[:n_prior] = prior_a @ s - prior_b
             jac = np.empty((n_prior + n_obs, n_state)) if with_jac else np.empty((1, 1))
             projection_window(basis, cyclic, *arrays, cam.K, cam.R_cam_world, cam.t_cam_world, target, sw, joints,
-                              s, m, f, with_jac, r[n_prior:], jac[n_prior:] if with_jac else jac)  # fmt: skip
+                              s, m, f, with_jac, r[n_prior:], jac[n_prior:] if with_jac else jac)  # type: ignore[call-arg]  # fmt: skip
             if not with_jac:
                 return r, None
             jac[:n_prior] = prior_a
