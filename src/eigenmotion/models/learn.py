@@ -184,6 +184,7 @@ def learn(
         key_phases=list(key_phases),
         root_velocity=np.stack([g.root_velocity for g in report.segments]),
         durations=np.array([g.duration for g in report.segments]),
+        training_motions=data,
     )
     report.seconds = time.perf_counter() - started
     return model, report

@@ -45,6 +45,7 @@ class MotionModel:
     key_phases: list[float] = field(default_factory=list)
     root_velocity: NDArray | None = None
     durations: NDArray | None = None
+    training_motions: NDArray | None = None  # (M, S, D) the aligned training motions
 
     @property
     def cyclic(self) -> bool:
@@ -124,6 +125,8 @@ class MotionModel:
             arrays["root_velocity"] = self.root_velocity
         if self.durations is not None:
             arrays["durations"] = self.durations
+        if self.training_motions is not None:
+            arrays["training_motions"] = self.training_motions
         tmp = p.with_name(p.name + ".tmp.npz")
         np.savez_compressed(tmp, meta=np.array(json.dumps(meta)), **arrays)
         tmp.replace(p)
@@ -161,4 +164,5 @@ class MotionModel:
             key_phases=meta["key_phases"],
             root_velocity=arrays.get("root_velocity"),
             durations=arrays.get("durations"),
+            training_motions=arrays.get("training_motions"),
         )

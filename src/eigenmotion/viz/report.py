@@ -119,6 +119,32 @@ def skeleton_strip(model: MotionModel, path: Path, seed: int = 0, far_sd: float 
     return path
 
 
+def pose_pca_contrast(model: MotionModel, path: Path) -> Path:
+    """Fig. 5: the same training data as single poses, projected on a pose-PCA; subjects mix."""
+    plt = _plt()
+    x = model.training_motions
+    assert x is not None
+    poses = x.reshape(-1, x.shape[-1])
+    centred = poses - poses.mean(0)
+    _, _, vt = np.linalg.svd(centred, full_matrices=False)
+    proj = centred @ vt[:4].T
+    labels = np.repeat([t["subject"] for t in model.training], x.shape[1])
+    fig, axes = plt.subplots(1, 2, figsize=(9, 4))
+    for k, subject in enumerate(sorted(set(labels))):
+        sel = labels == subject
+        for ax, (a, b) in zip(axes, [(0, 1), (2, 3)], strict=True):
+            ax.scatter(proj[sel, a], proj[sel, b], s=4, marker="os^vD<>ph*"[k % 10], label=subject)
+    for ax, (a, b) in zip(axes, [(0, 1), (2, 3)], strict=True):
+        ax.set_xlabel(f"pose PC {a + 1}")
+        ax.set_ylabel(f"pose PC {b + 1}")
+    axes[0].legend(fontsize=7, title="subject")
+    fig.suptitle("pose PCA of the same data: no separation by subject (compare the motion model's alpha)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def model_report(model: MotionModel, out: Path, extra: dict[str, MotionModel] | None = None) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     models = {model.activity: model, **(extra or {})}
@@ -126,6 +152,8 @@ def model_report(model: MotionModel, out: Path, extra: dict[str, MotionModel] | 
     if "l_hip.vx" in model.skeleton.dof_names:
         files.append(eigen_motions(model, out / "eigen_motions_legs.png"))
     files.append(skeleton_strip(model, out / "samples_near_far.png"))
+    if model.training_motions is not None:
+        files.append(pose_pca_contrast(model, out / "pose_pca_contrast.png"))
     return files
 
 
