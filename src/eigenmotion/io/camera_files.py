@@ -25,12 +25,12 @@ def _camera(path, **kw) -> Camera:
 
 def _matrix(value, path, field: str, shape=None) -> np.ndarray:
     """A matrix given as nested lists, a flat list, or an OpenCV {rows, cols, data} node."""
-    if isinstance(value, dict) and "data" in value:
-        a = np.asarray(value["data"], float)
-        if "rows" in value and "cols" in value:
-            a = a.reshape(int(value["rows"]), int(value["cols"]))
-    else:
-        a = np.asarray(value, float)
+    if value is None:
+        raise MotionFileError(f"camera file lacks {field}", path)
+    try:
+        a = np.asarray(value["data"] if isinstance(value, dict) and "data" in value else value, float)
+    except (TypeError, ValueError) as exc:
+        raise MotionFileError(f"{field} is not a matrix of numbers ({exc})", path) from exc
     if shape is not None:
         if a.size != int(np.prod(shape)):
             raise MotionFileError(f"{field} needs {int(np.prod(shape))} numbers, got {a.size}", path)

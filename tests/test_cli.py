@@ -1,0 +1,92 @@
+"""The command line on the bundled data: learn, sample, report, evaluate, track."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from eigenmotion import load_motion
+from eigenmotion.cli import main
+from eigenmotion.models import MotionModel
+from tests.conftest import bundled
+
+
+@pytest.fixture(scope="module")
+def model_file(tmp_path_factory):
+    out = tmp_path_factory.mktemp("m") / "walk.npz"
+    args = ["learn", "--activity", "walk", str(bundled("07_01")), str(bundled("07_02")), str(bundled("08_01")),
+            str(bundled("02_01")), "-o", str(out)]  # fmt: skip
+    assert main(args) == 0
+    return out
+
+
+def test_learn_writes_a_loadable_model(model_file):
+    model = MotionModel.load(model_file)
+    assert model.activity == "walk" and model.n_components >= 1
+
+
+def test_sample_is_seeded_and_playable(model_file, tmp_path):
+    a, b = tmp_path / "a.bvh", tmp_path / "b.bvh"
+    assert main(["sample", str(model_file), "-o", str(a), "--seed", "3", "--cycles", "2"]) == 0
+    assert main(["sample", str(model_file), "-o", str(b), "--seed", "3", "--cycles", "2"]) == 0
+    assert a.read_text() == b.read_text()
+    m = load_motion(a)
+    assert len(m) > 60 and np.isfinite(m.positions()).all()
+
+
+def test_report_writes_figures(model_file, tmp_path):
+    assert main(["report", str(model_file), "-o", str(tmp_path / "fig")]) == 0
+    names = {p.name for p in (tmp_path / "fig").glob("*.png")}
+    assert {"q_curve.png", "style_alpha12.png", "eigen_motions_legs.png", "samples_near_far.png"} <= names
+
+
+def test_evaluate_json_and_npz(model_file, tmp_path):
+    out = tmp_path / "ev.json"
+    args = ["evaluate", str(model_file), str(bundled("07_01")), "--every", "4", "--json", str(out),
+            "--output", str(tmp_path / "npz")]  # fmt: skip
+    assert main(args) == 0
+    res = json.loads(out.read_text())
+    for key in ("mean_2d_px", "mean_3d_mm", "mean_angle_rad", "frames", "fps", "sequences"):
+        assert key in res
+    assert res["frames"] == 79 and res["mean_3d_mm"] < 200
+    z = np.load(tmp_path / "npz" / "07_01.npz")
+    assert z["joints3d"].shape == z["joints3d_true"].shape == (79, 19, 3)
+    assert "lfemur" in list(z["joint_names"])
+
+
+def test_track_from_coco_keypoints(model_file, tmp_path):
+    from eigenmotion.evaluation.protocol import synthetic_sequence
+    from eigenmotion.io.keypoints import LAYOUTS
+    from eigenmotion.retarget import CANONICAL_JOINTS
+
+    seq = synthetic_sequence(bundled("07_01"), every=4)
+    seq.camera.save(tmp_path / "cam.json")
+    uv = seq.camera.project(seq.truth)
+    anns = []
+    for t in range(seq.n_frames):
+        kp = np.zeros((17, 3))
+        for i, name in LAYOUTS["coco17"].items():
+            kp[i] = [*uv[t, CANONICAL_JOINTS.index(name)], 0.9]
+        anns.append({"image_id": t, "keypoints": kp.reshape(-1).tolist()})
+    (tmp_path / "kp.json").write_text(json.dumps(anns))
+    args = ["track", str(model_file), "--keypoints", str(tmp_path / "kp.json"), "--camera", str(tmp_path / "cam.json"),
+            "-o", str(tmp_path / "out" / "walk"), "--fps", "30"]  # fmt: skip
+    assert main(args) == 0
+    summary = json.loads((tmp_path / "out" / "walk.json").read_text())
+    assert summary["frames"] == seq.n_frames and summary["layout"] == "coco17"
+    assert len(load_motion(tmp_path / "out" / "walk.bvh")) == seq.n_frames
+
+
+def test_track_rejects_wrong_image_size(model_file, tmp_path, capsys):
+    cam = {"K": [[50, 0, 32], [0, 50, 24], [0, 0, 1]], "R": np.eye(3).tolist(), "t": [0, 0, 5], "width": 64, "height": 48}
+    (tmp_path / "cam.json").write_text(json.dumps(cam))
+    kp = np.zeros((17, 3))
+    kp[:, :2] = 400
+    kp[:, 2] = 1
+    (tmp_path / "kp.json").write_text(json.dumps([{"image_id": 0, "keypoints": kp.reshape(-1).tolist()}]))
+    code = main(["track", str(model_file), "--keypoints", str(tmp_path / "kp.json"), "--camera", str(tmp_path / "cam.json"),
+                 "-o", str(tmp_path / "o")])  # fmt: skip
+    assert code == 2
+    assert "wrong image size" in capsys.readouterr().err
