@@ -264,6 +264,54 @@ def register_track(sub) -> None:
     p.set_defaults(run=_track)
 
 
+def _recognise(args) -> int:
+    from ..cycles import CycleDetectionError, detect_cycles, detect_swing
+    from ..models import normalise, prepare_trial
+    from ..recognition import StyleClassifier
+
+    model = MotionModel.load(args.model)
+    clf = StyleClassifier.from_model(model, args.by)
+    rows = []
+    for f in find_motion_files(args.mocap):
+        if args.tracked:
+            seq, res = evaluate_sequence(model, f, every=args.every, global_style=True)
+            alphas = [res.alpha[0]]
+            how = f"tracked from 2D ({seq.mean_3d_mm:.0f} mm 3D error), one style for the sequence"
+        else:
+            canon, _ = prepare_trial(f)
+            try:
+                cuts = detect_cycles(canon) if model.cyclic else [detect_swing(canon)]
+            except CycleDetectionError as exc:
+                print(f"{f.name}: skipped ({exc})", file=sys.stderr)
+                continue
+            alphas = [model.pca.project(normalise(canon, c, model.key_phases, model.n_samples, model.cyclic)[0])
+                      for c in cuts]  # fmt: skip
+            how = f"{len(cuts)} motion(s) projected onto the model"
+        preds = [clf.predict(a) for a in alphas]
+        votes = {}
+        for p in preds:
+            votes[p.label] = votes.get(p.label, 0) + 1
+        label = max(votes, key=lambda k: (votes[k], -min(p.distance for p in preds if p.label == k)))
+        ranking = preds[0].ranking[:3]
+        rows.append({"path": str(f), "predicted": label, "votes": votes, "ranking": ranking})
+        print(f"{f.name}: {args.by} {label} ({how}; nearest: "
+              + ", ".join(f"{lab} {d:.2f}" for lab, d in ranking) + ")")  # fmt: skip
+    if args.json:
+        Path(args.json).write_text(json.dumps(rows, indent=2))
+    return 0
+
+
+def register_recognise(sub) -> None:
+    p = sub.add_parser("recognise", help="who (or which activity) a motion is, by nearest style")
+    p.add_argument("model")
+    p.add_argument("mocap", nargs="+")
+    p.add_argument("--by", choices=["subject", "activity"], default="subject")
+    p.add_argument("--tracked", action="store_true", help="track the 2D projections first (global style)")
+    p.add_argument("--every", type=int, default=1)
+    p.add_argument("--json")
+    p.set_defaults(run=_recognise)
+
+
 def _bench(args) -> int:
     from ..baselines import ParticleOptions
     from ..evaluation.bench import run_bench
@@ -352,5 +400,5 @@ def register_demo(sub) -> None:
 
 REGISTRY = [
     register_info, register_learn, register_sample, register_report, register_track, register_evaluate,
-    register_bench, register_demo,
+    register_recognise, register_bench, register_demo,
 ]  # fmt: skip
