@@ -288,7 +288,7 @@ def _recognise(args) -> int:
                       for c in cuts]  # fmt: skip
             how = f"{len(cuts)} motion(s) projected onto the model"
         preds = [clf.predict(a) for a in alphas]
-        votes = {}
+        votes: dict[str, int] = {}
         for p in preds:
             votes[p.label] = votes.get(p.label, 0) + 1
         label = max(votes, key=lambda k: (votes[k], -min(p.distance for p in preds if p.label == k)))

@@ -13,9 +13,9 @@ from collections.abc import Sequence
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
-from scipy.sparse.linalg import spsolve
 
 from ..kinematics import forward, forward_with_jacobian
+from .lm import LMOptions, levenberg_marquardt
 from .window import Tracker, TrackResult
 
 
@@ -81,34 +81,9 @@ def fit_global(tracker: Tracker, terms: Sequence, start: TrackResult, iterations
         r_all = np.concatenate(res)
         return r_all, (sp.vstack(blocks).tocsr() if with_jac else None)
 
-    s = np.concatenate([start.alpha.mean(0), start.mu, start.g.reshape(-1)])
-    r, jac = residuals(s, True)
-    cost = float(r @ r)
-    lam = 1e-3
-    for _ in range(iterations):
-        assert jac is not None
-        h = (jac.T @ jac).tocsc()
-        grad = jac.T @ r
-        d = h.diagonal().copy()
-        d[d < 1e-12] = 1e-12
-        accepted = False
-        for _ in range(6):
-            step = spsolve(h + lam * sp.diags(d), -grad)
-            r_new, _ = residuals(s + step, False)
-            c_new = float(r_new @ r_new)
-            if np.isfinite(c_new) and c_new < cost:
-                accepted = True
-                break
-            lam *= 10
-        if not accepted:
-            break
-        decrease = (cost - c_new) / cost
-        s = s + step
-        lam = max(lam / 10, 1e-12)
-        r, jac = residuals(s, True)
-        cost = float(r @ r)
-        if decrease < 1e-9:
-            break
+    s0 = np.concatenate([start.alpha.mean(0), start.mu, start.g.reshape(-1)])
+    sol = levenberg_marquardt(residuals, s0, LMOptions(max_iterations=iterations))
+    s, cost = sol.x, sol.cost
     alpha, mu, g = s[:m], s[m : m + n], s[m + n :].reshape(n, 6)
     angles = tracker.model.pose(mu, alpha).pose
     joints = forward(tracker.skel, g[:, :3], g[:, 3:], angles)

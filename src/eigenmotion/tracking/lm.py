@@ -6,7 +6,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import NDArray
+from scipy.sparse.linalg import spsolve
 
 
 @dataclass(frozen=True)
@@ -31,7 +33,10 @@ class LMResult:
 def levenberg_marquardt(
     fun: Callable[[NDArray, bool], tuple[NDArray, NDArray | None]], x0: NDArray, options: LMOptions = LMOptions()
 ) -> LMResult:
-    """Minimise ``|r(x)|^2``; ``fun(x, True)`` returns (r, J), ``fun(x, False)`` returns (r, None)."""
+    """Minimise ``|r(x)|^2``; ``fun(x, True)`` returns (r, J), ``fun(x, False)`` returns (r, None).
+
+    J may be a dense array or a scipy sparse matrix (then the normal equations are solved sparse).
+    """
     x = np.array(x0, dtype=float)
     r, jac = fun(x, True)
     cost = float(r @ r)
@@ -40,14 +45,17 @@ def levenberg_marquardt(
     iterations = 0
     for _ in range(options.max_iterations):
         assert jac is not None
-        h = jac.T @ jac
+        sparse = sp.issparse(jac)
+        h = (jac.T @ jac).tocsc() if sparse else jac.T @ jac
         g = jac.T @ r
-        diag = np.diag(h).copy()
+        diag = h.diagonal().copy()
         diag[diag < 1e-12] = 1e-12
         accepted = False
         for _ in range(8):
             try:
-                step = -np.linalg.solve(h + lam * np.diag(diag), g)
+                step = -(
+                    spsolve(h + lam * sp.diags(diag), g) if sparse else np.linalg.solve(h + lam * np.diag(diag), g)
+                )
             except np.linalg.LinAlgError:
                 lam *= 10.0
                 continue

@@ -1,0 +1,67 @@
+"""The paper's synthetic-protocol table (Figs. 20-21) for eigenmotion's walk model.
+
+    python benchmarks/paper_table.py [--json OUT] [--every K]
+
+Model: walks of CMU subjects 02, 06, 07, 08 (bundled). Training sequences: one walk of each
+of those subjects; held-out sequences: subjects 35 and 10, never used for training (10_04
+starts with the subject standing for about a second, which no walking model describes).
+Rows: window f = 3 / 5, all joints / the paper's 9, observation-to-prior weight ratio
+0.1 / 1 / 10, and 2 px noise with 10 % of the joints dropped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+import warnings
+
+from eigenmotion import data
+from eigenmotion.evaluation import aggregate, evaluate_sequence
+from eigenmotion.models import learn
+from eigenmotion.tracking import TrackerOptions
+
+TRAIN = ["07_01", "02_01", "08_01", "06_01"]
+TEST = ["35_01", "10_04"]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--json")
+    ap.add_argument("--every", type=int, default=1)
+    args = ap.parse_args()
+    warnings.simplefilter("ignore")
+    t0 = time.perf_counter()
+    model, rep = learn([t.path for t in data.select("walk") if t.subject not in {"35", "10"}], "walk")
+    print(f"walk model: {len(rep.segments)} cycles, m={model.n_components}, learned in {time.perf_counter() - t0:.1f} s")
+    rows = [
+        ("all, f=3", dict(window=3), "all", 0.0, 0.0),
+        ("paper9, f=3", dict(window=3), "paper9", 0.0, 0.0),
+        ("all, f=5", dict(window=5), "all", 0.0, 0.0),
+        ("paper9, f=5", dict(window=5), "paper9", 0.0, 0.0),
+        ("w_obs/w_s = 0.1", dict(obs_weight_ratio=0.1), "all", 0.0, 0.0),
+        ("w_obs/w_s = 10", dict(obs_weight_ratio=10.0), "all", 0.0, 0.0),
+        ("2 px noise, 10 % dropped", dict(window=3), "all", 2.0, 0.1),
+    ]
+    table = {}
+    print(f"{'':26s}| {'training: 2D px   3D mm  angle rad':36s}| {'held-out: 2D px   3D mm  angle rad':36s}| fps")
+    for name, opt, joints, noise, drop in rows:
+        entry = {}
+        fps = []
+        for group, trials in (("training", TRAIN), ("held_out", TEST)):
+            res = [evaluate_sequence(model, data.trial(t).path, TrackerOptions(**opt), joints=joints, noise_px=noise,
+                                     drop=drop, every=args.every)[0] for t in trials]  # fmt: skip
+            agg = aggregate(res)
+            entry[group] = agg
+            fps.append(agg["fps"])
+        table[name] = entry
+        tr, te = entry["training"], entry["held_out"]
+        print(f"{name:26s}| {tr['mean_2d_px']:13.2f} {tr['mean_3d_mm']:7.1f} {tr['mean_angle_rad']:10.3f}     "
+              f"| {te['mean_2d_px']:13.2f} {te['mean_3d_mm']:7.1f} {te['mean_angle_rad']:10.3f}     | {min(fps):.0f}")  # fmt: skip
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(table, fh, indent=2)
+
+
+if __name__ == "__main__":
+    main()
