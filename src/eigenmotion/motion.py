@@ -91,15 +91,20 @@ class Motion:
         """World joint positions, metres, shape (T, J, 3), in ``joint_names`` order."""
         return forward(self.skeleton, self.root_position, self.root_rotation, self.angles)
 
-    def without_leading_rest_frame(self, jump_m: float = 0.05) -> Motion:
-        """Drop frame 0 when it is an artificial rest pose (as the cgspeed BVH conversions add).
+    def without_leading_rest_frame(self, factor: float = 3.0, max_frames: int = 30) -> Motion:
+        """Drop an artificial rest pose at the start and the frames that blend out of it.
 
-        Frame 0 counts as artificial when some joint jumps more than ``jump_m`` to frame 1
-        while the next frame-to-frame motion is ten times smaller.
+        The cgspeed BVH conversions prepend a T-pose frame and blend from it into the capture
+        over a few frames, where joints jump tens of centimetres per frame. Leading frames
+        whose largest joint step exceeds ``factor`` times the median step of the motion (and
+        1 cm) are dropped, up to ``max_frames``; a motion without such a start is returned as is.
         """
         if len(self) < 3:
             return self
-        p = forward(self.skeleton, self.root_position[:3], self.root_rotation[:3], self.angles[:3])
-        d01 = float(np.linalg.norm(p[1] - p[0], axis=-1).max())
-        d12 = float(np.linalg.norm(p[2] - p[1], axis=-1).max())
-        return self[1:] if d01 > jump_m and d01 > 10 * d12 else self
+        p = forward(self.skeleton, self.root_position, self.root_rotation, self.angles)
+        step = np.linalg.norm(np.diff(p, axis=0), axis=-1).max(axis=1)
+        limit = max(factor * float(np.median(step)), 0.01)
+        k = 0
+        while k < min(max_frames, len(step)) and step[k] > limit:
+            k += 1
+        return self[k:] if k else self

@@ -45,9 +45,9 @@ class TrackerOptions:
     iterations: int = 10
     sigma_root_accel: float = 72.0
     sigma_rot_accel: float = 144.0
-    sigma_mu_accel: float = 0.29
+    sigma_mu_accel: float = 4.0
     sigma_alpha_rate: float = 0.22
-    style_prior: float = 1.0
+    style_prior: float = 20.0
     cadence_prior: float = 1.0
     obs_weight_ratio: float = 1.0
     divergence_factor: float = 20.0
