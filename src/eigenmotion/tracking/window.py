@@ -48,7 +48,7 @@ class TrackerOptions:
     sigma_mu_accel: float = 4.0
     sigma_alpha_rate: float = 0.22
     style_prior: float = 20.0
-    cadence_prior: float = 1.0
+    cadence_prior: float = 5.0
     obs_weight_ratio: float = 1.0
     divergence_factor: float = 20.0
     init_phases: int = 12
