@@ -51,6 +51,7 @@ class TrackerOptions:
     cadence_prior: float = 5.0
     obs_weight_ratio: float = 1.0
     divergence_factor: float = 20.0
+    research_s: float = 0.25
     init_phases: int = 12
     init_headings: int = 8
     max_style_sd: float = 6.0
@@ -269,6 +270,7 @@ class Tracker:
         alpha_hat: NDArray | None = None
         lm_opt = LMOptions(max_iterations=o.iterations)
         recent: list[float] = []
+        last_search = -(10**9)
         for t in range(n_frames):
             f = min(f_max, n_frames - t)
             frames = np.arange(t, t + f)
@@ -295,6 +297,14 @@ class Tracker:
                 if res2.cost < res.cost:
                     res = res2
                     per_frame = res.cost / f
+                if self._diverged(res.x, per_frame, recent, terms, frames) and t - last_search >= fps * o.research_s:
+                    # still lost: search phase and heading afresh around the last root position
+                    last_search = t
+                    root = out_g[t - 1, :3] if t > 0 else None
+                    cost3, s3 = self._initial_search(terms, n_frames, fps, start=t, root_guess=root, fun=fun)
+                    if s3 is not None and cost3 < res.cost:
+                        res = levenberg_marquardt(fun, s3, lm_opt)
+                        per_frame = res.cost / f
             s = res.x
             alpha = s[: self.m].copy()
             alpha_hat = alpha.copy()
@@ -366,16 +376,22 @@ class Tracker:
         assert s is not None
         return self._start_from(s, n_frames, fps)
 
-    def _initial_search(self, terms, n_frames: int, fps: float) -> tuple[float, NDArray | None]:
+    def _initial_search(
+        self, terms, n_frames: int, fps: float, start: int = 0, root_guess: NDArray | None = None, fun=None
+    ) -> tuple[float, NDArray | None]:
+        """Best of a grid of phases x headings, each refined on the window at ``start``."""
         o = self.opt
-        f = min(max(1, o.window), n_frames)
-        frames = np.arange(f)
+        f = min(max(1, o.window), n_frames - start)
+        frames = np.arange(start, start + f)
         rate = self._rate(n_frames, fps)
-        root_guess = self._root_guess(terms)
+        if root_guess is None:
+            root_guess = self._root_guess(terms, start)
         phases = np.arange(o.init_phases) / o.init_phases if self.model.cyclic else [0.0]
         headings = np.arange(o.init_headings) * 2 * np.pi / o.init_headings
-        pa, pb = self._priors(f, np.zeros(0), np.zeros((0, 6)), None, fps)
-        fun = self._window_fun(terms, frames, pa, pb)
+        if fun is None:
+            pa, pb = self._priors(f, np.zeros(0), np.zeros((0, 6)), None, fps)
+            fun = self._window_fun(terms, frames, pa, pb)
+        frames = frames - start
         best: tuple[float, NDArray | None] = (np.inf, None)
         for ph in phases:
             for hd in headings:
@@ -393,11 +409,11 @@ class Tracker:
         g0 = np.tile(s[self.m + f : self.m + f + 6], (n_frames, 1))
         return mu0, g0
 
-    def _root_guess(self, terms) -> NDArray:
-        """Root position from the first frame's 2D keypoints and the model's body height."""
+    def _root_guess(self, terms, frame: int = 0) -> NDArray:
+        """Root position from one frame's 2D keypoints and the model's body height."""
         for term in terms:
             if isinstance(term, JointProjectionTerm):
-                kp = term.keypoints[0]
+                kp = term.keypoints[frame]
                 ok = np.isfinite(kp).all(-1)
                 if ok.sum() < 2:
                     continue
@@ -411,7 +427,7 @@ class Tracker:
                 return cam.R_cam_world.T @ (ray * depth - cam.t_cam_world)
             pts = getattr(term, "points", None)
             if pts is not None:
-                p0 = pts[0][np.isfinite(pts[0]).all(-1)]
+                p0 = pts[frame][np.isfinite(pts[frame]).all(-1)]
                 if len(p0):
                     return p0.mean(0)
         return np.zeros(3)
