@@ -33,7 +33,9 @@ def main() -> None:
     warnings.simplefilter("ignore")
     t0 = time.perf_counter()
     model, rep = learn([t.path for t in data.select("walk") if t.subject not in {"35", "10"}], "walk")
-    print(f"walk model: {len(rep.segments)} cycles, m={model.n_components}, learned in {time.perf_counter() - t0:.1f} s")
+    print(
+        f"walk model: {len(rep.segments)} cycles, m={model.n_components}, learned in {time.perf_counter() - t0:.1f} s"
+    )
     rows = [
         ("all, f=3", dict(window=3), "all", 0.0, 0.0),
         ("paper9, f=3", dict(window=3), "paper9", 0.0, 0.0),

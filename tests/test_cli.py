@@ -80,7 +80,13 @@ def test_track_from_coco_keypoints(model_file, tmp_path):
 
 
 def test_track_rejects_wrong_image_size(model_file, tmp_path, capsys):
-    cam = {"K": [[50, 0, 32], [0, 50, 24], [0, 0, 1]], "R": np.eye(3).tolist(), "t": [0, 0, 5], "width": 64, "height": 48}
+    cam = {
+        "K": [[50, 0, 32], [0, 50, 24], [0, 0, 1]],
+        "R": np.eye(3).tolist(),
+        "t": [0, 0, 5],
+        "width": 64,
+        "height": 48,
+    }
     (tmp_path / "cam.json").write_text(json.dumps(cam))
     kp = np.zeros((17, 3))
     kp[:, :2] = 400

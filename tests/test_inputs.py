@@ -111,10 +111,14 @@ def test_distorted_projection_jacobian():
 
 def test_bad_camera_files(tmp_path):
     p = tmp_path / "c.json"
-    p.write_text('{"K": [[500, 0, 320], [0, 500, 240], [0, 0, 1]], "R": [[1, 0, 0], [0, 1, 0], [0, 0, -1]], "t": [0, 0, 1]}')
+    p.write_text(
+        '{"K": [[500, 0, 320], [0, 500, 240], [0, 0, 1]], "R": [[1, 0, 0], [0, 1, 0], [0, 0, -1]], "t": [0, 0, 1]}'
+    )
     with pytest.raises(MotionFileError, match="impossible camera: R_cam_world must be a rotation"):
         Camera.load(p)
-    p.write_text('{"K": [[-5, 0, 320], [0, 500, 240], [0, 0, 1]], "R": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "t": [0, 0, 1]}')
+    p.write_text(
+        '{"K": [[-5, 0, 320], [0, 500, 240], [0, 0, 1]], "R": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "t": [0, 0, 1]}'
+    )
     with pytest.raises(MotionFileError, match="focal lengths must be positive"):
         Camera.load(p)
     y = tmp_path / "c.yml"

@@ -1,7 +1,7 @@
 """Key postures, cycles and time normalisation of raw motions."""
 
 from .gait import Cycle, CycleDetectionError, detect_cycles, foot_separation
-from .golf import detect_swing, hand_height
+from .golf import detect_swing, hand_height, swing_key_frames
 from .warp import continuous_rotvecs, resample_angles, warp_times
 
 __all__ = [
@@ -13,5 +13,6 @@ __all__ = [
     "foot_separation",
     "hand_height",
     "resample_angles",
+    "swing_key_frames",
     "warp_times",
 ]

@@ -24,21 +24,21 @@ def hand_height(motion: Motion, hands: tuple[str, str] = ("l_wrist", "r_wrist"))
     return uniform_filter1d(up, max(1, int(motion.fps * 0.03)), mode="nearest")
 
 
-def detect_swing(motion: Motion) -> Cycle:
-    """The four key postures of the (first) full swing in ``motion``.
+def swing_key_frames(h: NDArray, fps: float) -> tuple[int, int, int, int]:
+    """The four key postures from a hand-height signal (any unit, up positive).
 
     Raises
     ------
     CycleDetectionError
         When the hands do not rise, fall and rise again as in a full swing.
     """
-    h = hand_height(motion)
+    h = np.asarray(h, float)
     span = float(np.ptp(h))
-    if span < 0.3:
-        raise CycleDetectionError(f"the hands move only {span:.2f} m up and down; not a full swing")
+    if span <= 0:
+        raise CycleDetectionError("the hands do not move")
     # a finish held until the end of the file is still a peak: close the signal with a low value
     padded = np.append(h, h.min())
-    peaks, props = find_peaks(padded, prominence=0.25 * span, distance=max(1, int(0.3 * motion.fps)))
+    peaks, props = find_peaks(padded, prominence=0.25 * span, distance=max(1, int(0.3 * fps)))
     peaks = np.minimum(peaks, len(h) - 1)
     if len(peaks) < 2:
         raise CycleDetectionError("fewer than two hand-height peaks (top of backswing, finish)")
@@ -58,4 +58,19 @@ def detect_swing(motion: Motion) -> Cycle:
         begin -= 1
     if not (begin < top < hit < finish):
         raise CycleDetectionError(f"key postures out of order: {begin}, {top}, {hit}, {finish}")
-    return Cycle((begin, top, hit, finish))
+    return begin, top, hit, finish
+
+
+def detect_swing(motion: Motion) -> Cycle:
+    """The four key postures of the (first) full swing in ``motion``.
+
+    Raises
+    ------
+    CycleDetectionError
+        When the hands do not rise, fall and rise again as in a full swing.
+    """
+    h = hand_height(motion)
+    span = float(np.ptp(h))
+    if span < 0.3:
+        raise CycleDetectionError(f"the hands move only {span:.2f} m up and down; not a full swing")
+    return Cycle(swing_key_frames(h, motion.fps))

@@ -279,6 +279,10 @@ class Tracker:
                 g = g_guess[frames].copy()
             else:
                 mu, g = self._shift(s_prev, f)
+                if not self.model.cyclic:
+                    # acyclic: the new frame advances at the initial guess's rate (key postures),
+                    # so that a clamped, stationary phase before the swing can start moving
+                    mu[-1] = mu[-2] + (mu_guess[t + f - 1] - mu_guess[t + f - 2]) if f > 1 else mu[-1]
             s0 = np.concatenate([alpha, mu, g.reshape(-1)])
             hist = slice(max(0, t - 2), t)
             pa, pb = self._priors(f, out_mu[hist], out_g[hist], alpha_hat, fps)
@@ -306,6 +310,9 @@ class Tracker:
                         res = levenberg_marquardt(fun, s3, lm_opt)
                         per_frame = res.cost / f
             s = res.x
+            if not self.model.cyclic:
+                # projected step: the acyclic phase lives in [0, 1], where psi has a gradient
+                s[self.m : self.m + f] = np.clip(s[self.m : self.m + f], 0.0, 1.0)
             alpha = s[: self.m].copy()
             alpha_hat = alpha.copy()
             out_alpha[t] = alpha
@@ -372,28 +379,76 @@ class Tracker:
         """Automatic start (no clicks): grid over initial phase and heading, each refined on
         the first window with the mean style; the best becomes the start, phase advancing at
         the model's mean rate (cyclic) or linearly over the sequence (acyclic)."""
-        _, s = self._initial_search(terms, n_frames, fps)
+        keyed = None if self.model.cyclic else self.phase_from_hands(terms, n_frames, fps)
+        _, s = self._initial_search(terms, n_frames, fps, phases=None if keyed is None else keyed[:2])
         assert s is not None
-        return self._start_from(s, n_frames, fps)
+        mu0, g0 = self._start_from(s, n_frames, fps)
+        return (mu0 if keyed is None else keyed), g0
+
+    def phase_from_hands(self, terms, n_frames: int, fps: float) -> NDArray | None:
+        """Acyclic models (golf): phase through the key postures found in the 2D hand track.
+
+        The hands' image height relative to the hips (or to the other joints) gives the top of
+        the backswing, the hit and the finish as for motion capture; the phase is piecewise
+        linear through the model's key phases and clamped outside the swing (section 5.4.1).
+        Returns None when no swing is found in the keypoints.
+        """
+        from ..cycles import CycleDetectionError, swing_key_frames
+
+        names = self.skel.names
+        for term in terms:
+            if not isinstance(term, JointProjectionTerm) or len(self.model.key_phases) < 2:
+                continue
+            cols = {names[j]: k for k, j in enumerate(term.joints)}
+            hands = [cols[n] for n in ("l_wrist", "r_wrist") if n in cols]
+            if not hands:
+                continue
+            ref = [cols[n] for n in ("l_hip", "r_hip", "pelvis") if n in cols] or list(range(len(term.joints)))
+            v = term.keypoints[..., 1]
+            h = np.nanmean(v[:, ref], axis=1) - np.nanmean(v[:, hands], axis=1)
+            ok = np.isfinite(h)
+            if ok.sum() < 10:
+                continue
+            h = np.interp(np.arange(n_frames), np.flatnonzero(ok), h[ok])
+            try:
+                keys = swing_key_frames(h, fps)
+            except CycleDetectionError:
+                continue
+            return np.interp(np.arange(n_frames), keys, self.model.key_phases)
+        return None
 
     def _initial_search(
-        self, terms, n_frames: int, fps: float, start: int = 0, root_guess: NDArray | None = None, fun=None
+        self,
+        terms,
+        n_frames: int,
+        fps: float,
+        start: int = 0,
+        root_guess: NDArray | None = None,
+        fun=None,
+        phases: NDArray | None = None,
     ) -> tuple[float, NDArray | None]:
-        """Best of a grid of phases x headings, each refined on the window at ``start``."""
+        """Best of a grid of phases x headings, each refined on the window at ``start``.
+
+        ``phases`` fixes the start phase and rate (two values: mu at ``start`` and ``start + 1``).
+        """  # fmt: skip
         o = self.opt
         f = min(max(1, o.window), n_frames - start)
         frames = np.arange(start, start + f)
         rate = self._rate(n_frames, fps)
         if root_guess is None:
             root_guess = self._root_guess(terms, start)
-        phases = np.arange(o.init_phases) / o.init_phases if self.model.cyclic else [0.0]
+        if phases is not None:
+            rate = float(phases[1] - phases[0])
+            phase_grid = [float(phases[0])]
+        else:
+            phase_grid = list(np.arange(o.init_phases) / o.init_phases) if self.model.cyclic else [0.0]
         headings = np.arange(o.init_headings) * 2 * np.pi / o.init_headings
         if fun is None:
             pa, pb = self._priors(f, np.zeros(0), np.zeros((0, 6)), None, fps)
             fun = self._window_fun(terms, frames, pa, pb)
         frames = frames - start
         best: tuple[float, NDArray | None] = (np.inf, None)
-        for ph in phases:
+        for ph in phase_grid:
             for hd in headings:
                 g = np.tile(np.concatenate([root_guess, [hd, 0.0, 0.0]]), (f, 1))
                 s0 = np.concatenate([np.zeros(self.m), ph + rate * frames, g.reshape(-1)])
