@@ -27,7 +27,7 @@ from eigenmotion.models import PCAMotionModel, learn, normalise, prepare_trial
 def held_out_cycles(trials, n_samples):
     out = []
     for t in trials:
-        canon, _ = prepare_trial(t.path)
+        canon = prepare_trial(t.path).motion
         for c in detect_cycles(canon):
             ang, _ = normalise(canon, c, [0.0, 0.5, 1.0], n_samples, True)
             out.append((canon.skeleton, ang))

@@ -150,3 +150,27 @@ def test_golf_key_postures_and_acyclic_model():
     assert len(model.key_phases) == 4 and model.key_phases[0] == 0 and model.key_phases[-1] == 1
     for seg in report.segments:
         assert list(seg.keys) == sorted(seg.keys)
+
+
+def test_user_key_frames_override_detection():
+    path = data.trial("07_01").path
+    _, report = learn([path, data.trial("07_02").path], "walk", key_frames={"07_01": [[62, 129, 193], [129, 193, 257]]})
+    keys = [seg.keys for seg in report.segments if seg.trial == "07_01"]
+    assert keys == [(62, 129, 193), (129, 193, 257)]
+    with pytest.raises(ValueError, match="must increase"):
+        learn([path, data.trial("07_02").path], "walk", key_frames={"07_01": [[62, 50, 193]]})
+
+
+def test_native_single_family_model(tmp_path):
+    trials = [data.trial(n).path for n in ("07_01", "07_02", "07_09")]
+    model, _ = learn(trials, "walk", native=True)
+    assert model.skeleton.family == "acclaim" and not model.canonical
+    back = MotionModel.load(model.save(tmp_path / "native.npz"))
+    assert back.skeleton.names == model.skeleton.names
+    np.testing.assert_allclose(back.skeleton.pre_rotations, model.skeleton.pre_rotations)
+    motion = back.synthesize(np.zeros(back.n_components), cycles=1)
+    assert np.isfinite(motion.positions()).all()
+    from eigenmotion.tracking import Tracker
+
+    with pytest.raises(ValueError, match="canonical body model"):
+        Tracker(back)

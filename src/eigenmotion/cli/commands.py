@@ -84,19 +84,34 @@ def _sources(items: list[str], activity: str) -> list:
     return [tuple(i.split("=", 1)) if "=" in i and not Path(i).exists() else i for i in items]
 
 
+def _read_keys(path: str | None) -> dict | None:
+    if path is None:
+        return None
+    from ..errors import MotionFileError
+
+    try:
+        keys = json.loads(Path(path).read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise MotionFileError(f"cannot read key frames: {exc}", path) from exc
+    if not isinstance(keys, dict) or not all(isinstance(v, list) for v in keys.values()):
+        raise MotionFileError('key frames must be {"trial": [[frame, ...], ...], ...}', path)
+    return keys
+
+
 def _learn(args) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         model, rep = learn(
             _sources(args.paths, args.activity), args.activity, n_samples=args.samples, variance=args.variance,
-            n_components=args.components, progress=_progress("learning"),
+            n_components=args.components, progress=_progress("learning"), key_frames=_read_keys(args.keys),
+            native=args.native,
         )  # fmt: skip
     for w in caught:
         print(f"warning: {w.message}", file=sys.stderr)
     out = model.save(args.output)
     q = model.pca.q()
     print(f"{model.activity} model: {len(rep.segments)} motions from {len({g.subject for g in rep.segments})} subjects, "
-          f"N={model.n_samples} samples, m={model.n_components} (Q={q[model.n_components - 1]:.3f}), {rep.seconds:.1f} s")  # fmt: skip
+          f"N={model.n_samples + model.cyclic} samples{' (periodic: the last is the first)' if model.cyclic else ''}, m={model.n_components} (Q={q[model.n_components - 1]:.3f}), {rep.seconds:.1f} s")  # fmt: skip
     print("Q(m), m=1..10: " + " ".join(f"{v:.3f}" for v in q[:10]))
     for fam, errs in rep.retarget_mm.items():
         print(f"retargeting {fam}: mean {np.mean(errs):.1f} mm over {len(errs)} trials")
@@ -114,6 +129,8 @@ def register_learn(sub) -> None:
     p.add_argument("--variance", type=float, default=0.9, help="choose m as smallest with Q(m) >= this")
     p.add_argument("--components", type=int, help="number of eigen-motions m (overrides --variance)")
     p.add_argument("--samples", type=int, help="samples per motion N (default 33 cyclic, 200 acyclic)")
+    p.add_argument("--keys", help='JSON of user key frames overriding detection: {"07_01": [[62, 129, 193]], ...}')
+    p.add_argument("--native", action="store_true", help="learn on the files' own joint angles (one family)")
     p.set_defaults(run=_learn)
 
 
@@ -278,7 +295,7 @@ def _recognise(args) -> int:
             alphas = [res.alpha[0]]
             how = f"tracked from 2D ({seq.mean_3d_mm:.0f} mm 3D error), one style for the sequence"
         else:
-            canon, _ = prepare_trial(f)
+            canon = prepare_trial(f, native=not model.canonical).motion
             try:
                 cuts = detect_cycles(canon) if model.cyclic else [detect_swing(canon)]
             except CycleDetectionError as exc:

@@ -17,6 +17,7 @@ from scipy.ndimage import uniform_filter1d
 from scipy.signal import find_peaks
 
 from ..motion import Motion
+from ..retarget.families import landmark
 
 
 @dataclass(frozen=True)
@@ -43,11 +44,14 @@ class CycleDetectionError(ValueError):
     """A trial in which no usable cycle (or key-posture set) was found."""
 
 
-def foot_separation(motion: Motion, left: str = "l_ankle", right: str = "r_ankle", root: str = "pelvis") -> NDArray:
-    """(left - right) ankle offset along the smoothed horizontal direction of travel, metres."""
+def foot_separation(motion: Motion) -> NDArray:
+    """(left - right) ankle offset along the smoothed horizontal direction of travel, metres.
+
+    Works on the canonical skeleton and on every supported family (through its landmarks).
+    """
     pos = motion.positions()
     sk = motion.skeleton
-    li, ri, pi = sk.index(left), sk.index(right), sk.index(root)
+    li, ri, pi = (sk.index(landmark(sk, n)) for n in ("l_ankle", "r_ankle", "pelvis"))
     window = max(3, round(motion.fps * 0.5))
     vel = np.gradient(uniform_filter1d(pos[:, pi], window, axis=0, mode="nearest"), axis=0)
     vel[:, 1] = 0.0

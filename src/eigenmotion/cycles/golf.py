@@ -14,13 +14,16 @@ from scipy.ndimage import uniform_filter1d
 from scipy.signal import find_peaks
 
 from ..motion import Motion
+from ..retarget.families import landmark
 from .gait import Cycle, CycleDetectionError
 
 
-def hand_height(motion: Motion, hands: tuple[str, str] = ("l_wrist", "r_wrist")) -> NDArray:
+def hand_height(motion: Motion) -> NDArray:
+    """Mean wrist height above the pelvis, smoothed (any supported skeleton family)."""
     pos = motion.positions()
-    idx = [motion.skeleton.index(h) for h in hands]
-    up = pos[:, idx, 1].mean(1) - pos[:, motion.skeleton.index("pelvis"), 1]
+    sk = motion.skeleton
+    idx = [sk.index(landmark(sk, h)) for h in ("l_wrist", "r_wrist")]
+    up = pos[:, idx, 1].mean(1) - pos[:, sk.index(landmark(sk, "pelvis")), 1]
     return uniform_filter1d(up, max(1, int(motion.fps * 0.03)), mode="nearest")
 
 

@@ -11,7 +11,8 @@ from __future__ import annotations
 import time
 import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,7 @@ from ..io import find_motion_files, load_motion
 from ..motion import Motion
 from ..retarget import retarget
 from ..retarget.canonical import canonical_skeleton
+from ..retarget.families import detect_family
 from ..skeleton import Skeleton
 from .motion_model import MotionModel
 from .pca import PCAMotionModel, sample_phases
@@ -68,7 +70,8 @@ class LearnReport:
 
 def root_velocity(motion: Motion) -> NDArray:
     """Per frame: forward, lateral, up velocity (m/s) in the heading frame, heading rate (rad/s)."""
-    yaw = motion.root_rotation[:, 0]  # canonical root axes are "yxz": heading first
+    # heading: the root's rotation about the vertical (first for the canonical "yxz" root)
+    yaw = motion.root_rotation[:, motion.skeleton.root_axes.index("y")]
     v = np.gradient(motion.root_position, axis=0) * motion.fps
     fwd = v[:, 0] * np.sin(yaw) + v[:, 2] * np.cos(yaw)
     lat = v[:, 0] * np.cos(yaw) - v[:, 2] * np.sin(yaw)
@@ -88,11 +91,41 @@ def normalise(motion: Motion, cycle: Cycle, key_phases: Sequence[float], n_sampl
     return angles, rv
 
 
-def prepare_trial(path: Path, skeleton: Skeleton | str | Path | None = None):
-    """Load, drop an artificial first frame, retarget. Returns (canonical motion, RetargetResult)."""
-    motion = load_motion(path, skeleton) if path.name.lower().split(".")[1:2] == ["amc"] else load_motion(path)
-    res = retarget(motion.without_leading_rest_frame())
-    return res.motion, res
+@dataclass
+class PreparedTrial:
+    """A trial ready to be cut: its motion (canonical or native), family, retargeting error and
+    how many leading frames were dropped (file frame = motion frame + ``trimmed``)."""
+
+    motion: Motion
+    family: str
+    retarget_mm: float | None
+    trimmed: int
+
+
+def prepare_trial(path: Path, native: bool = False) -> PreparedTrial:
+    """Load, drop an artificial first rest pose, and retarget (unless ``native``)."""
+    raw = load_motion(path)
+    motion = raw.without_leading_rest_frame()
+    trimmed = len(raw) - len(motion)
+    if native:
+        unwrapped = replace(motion, angles=np.unwrap(motion.angles, axis=0),
+                            root_rotation=np.unwrap(motion.root_rotation, axis=0))  # fmt: skip
+        return PreparedTrial(unwrapped, detect_family(motion.skeleton), None, trimmed)
+    res = retarget(motion)
+    return PreparedTrial(res.motion, res.family, res.mean_error_mm, trimmed)
+
+
+def _given_cuts(keys: list, trimmed: int, cyclic: bool, n_frames: int, where: str) -> list[Cycle]:
+    cuts = []
+    for k in keys:
+        frames = [int(v) - trimmed for v in k]
+        need = 3 if cyclic else None
+        if (need and len(frames) != need) or len(frames) < 2:
+            raise ValueError(f"{where}: key frames {k} must be {need or 'at least 2'} frame numbers")
+        if any(b <= a for a, b in pairwise(frames)) or frames[0] < 0 or frames[-1] >= n_frames:
+            raise ValueError(f"{where}: key frames {k} must increase and lie inside the motion")
+        cuts.append(Cycle(tuple(frames), (0.0, 0.5, 1.0) if cyclic else ()))
+    return cuts
 
 
 def learn(
@@ -103,6 +136,8 @@ def learn(
     n_components: int | None = None,
     cyclic: bool | None = None,
     progress: Callable[[int, int, str], None] | None = None,
+    key_frames: dict[str, list[list[int]]] | None = None,
+    native: bool = False,
 ) -> tuple[MotionModel, LearnReport]:
     """Learn a motion model from motion-capture files or folders.
 
@@ -117,6 +152,14 @@ def learn(
         N (default 33 for cyclic, 200 for acyclic motions).
     variance, n_components
         Choose m: given, or smallest with Q(m) >= variance.
+    key_frames : dict, optional
+        User key postures overriding detection: trial name (``"07_01"``) -> list of cycles, each
+        the file's frame numbers of its key postures (cyclic: left foot ahead, right foot ahead,
+        left foot ahead again; golf: begin, top, hit, finish).
+    native : bool
+        Learn on the trials' own joint angles instead of the canonical body model. All trials
+        must then share one skeleton layout (one family); such models can be sampled and
+        reported, while tracking and evaluation need canonical models.
 
     Warns
     -----
@@ -134,20 +177,29 @@ def learn(
         label, item = src if isinstance(src, tuple) else (activity, src)
         files.extend((label, f) for f in find_motion_files([item]))
     report = LearnReport()
-    prepared = []
+    prepared: list[tuple[str, Path, Motion, str, list[Cycle]]] = []
     for i, (label, f) in enumerate(files):
         if progress:
             progress(i, len(files), f.name)
+        trial = f.name.split(".")[0]
         try:
-            canon, res = prepare_trial(f)
-            report.retarget_mm.setdefault(res.family, []).append(res.mean_error_mm)
-            cuts = detect_cycles(canon) if cyc else [detect_swing(canon)]
+            prep = prepare_trial(f, native)
+            if prep.retarget_mm is not None:
+                report.retarget_mm.setdefault(prep.family, []).append(prep.retarget_mm)
+            canon = prep.motion
+            if key_frames and trial in key_frames:
+                cuts = _given_cuts(key_frames[trial], prep.trimmed, cyc, len(canon), trial)
+            else:
+                cuts = detect_cycles(canon) if cyc else [detect_swing(canon)]
+            if native and prepared and (canon.skeleton.names != prepared[0][2].skeleton.names
+                                        or canon.skeleton.joint_axes != prepared[0][2].skeleton.joint_axes):  # fmt: skip
+                raise MotionFileError("native learning needs one skeleton layout; this trial's differs", f)
         except (MotionFileError, CycleDetectionError) as exc:
             reason = str(exc)
             report.skipped.append((str(f), reason))
             warnings.warn(f"skipping {f}: {reason}", stacklevel=2)
             continue
-        prepared.append((label, f, canon, res.family, cuts))
+        prepared.append((label, f, canon, prep.family, cuts))
     if progress:
         progress(len(files), len(files), "")
     if cyc:
@@ -170,8 +222,9 @@ def learn(
     data = np.stack([seg.angles for seg in report.segments])
     pca = PCAMotionModel(n_components=n_components, variance=variance, cyclic=cyc).fit(data)
     offsets = np.mean([canon.skeleton.offsets for _, _, canon, _, _ in prepared], axis=0)
-    base = canonical_skeleton()
-    skel = Skeleton(base.names, base.parents, offsets, base.joint_axes, limits=base.limits, family="canonical")
+    base = prepared[0][2].skeleton if native else canonical_skeleton()
+    skel = Skeleton(base.names, base.parents, offsets, base.joint_axes, base.pre_rotations, base.limits,
+                    base.convention, base.family, base.source_unit, base.source_root_channels)  # fmt: skip
     training = [
         {"trial": g.trial, "subject": g.subject, "family": g.family, "activity": g.label, "keys": list(g.keys)}
         for g in report.segments

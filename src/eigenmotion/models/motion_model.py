@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from ..errors import MotionFileError
 from ..motion import Motion
-from ..retarget.canonical import CANONICAL_JOINTS, canonical_skeleton
+from ..retarget.canonical import CANONICAL_JOINTS
 from ..skeleton import Skeleton
 from .pca import PCAMotionModel, PoseEval, sample_phases
 
@@ -46,6 +46,11 @@ class MotionModel:
     root_velocity: NDArray | None = None
     durations: NDArray | None = None
     training_motions: NDArray | None = None  # (M, S, D) the aligned training motions
+
+    @property
+    def canonical(self) -> bool:
+        """Whether the model lives on the canonical body model (needed for tracking)."""
+        return self.skeleton.names == CANONICAL_JOINTS
 
     @property
     def cyclic(self) -> bool:
@@ -110,6 +115,9 @@ class MotionModel:
             "n_components": self.n_components,
             "dof_names": self.skeleton.dof_names,
             "joints": list(self.skeleton.names),
+            "joint_axes": list(self.skeleton.joint_axes),
+            "convention": self.skeleton.convention,
+            "family": self.skeleton.family,
             "training": self.training,
             "key_phases": self.key_phases,
         }
@@ -120,6 +128,9 @@ class MotionModel:
             "training_alpha": self.pca.training_alpha_,
             "noise_variance": np.array(self.pca.noise_variance_),
             "offsets": self.skeleton.offsets,
+            "parents": self.skeleton.parents,
+            "pre_rotations": self.skeleton.pre_rotations,
+            "limits": self.skeleton.limits,
         }
         if self.root_velocity is not None:
             arrays["root_velocity"] = self.root_velocity
@@ -147,11 +158,13 @@ class MotionModel:
             raise MotionFileError("not an eigenmotion model file (no format tag)", p)
         if meta.get("version") != FORMAT_VERSION:
             raise MotionFileError(f"model format version {meta.get('version')} is not supported", p)
-        if tuple(meta["joints"]) != CANONICAL_JOINTS:
-            raise MotionFileError("model skeleton is not eigenmotion's canonical skeleton", p)
-        base = canonical_skeleton()
-        skel = Skeleton(base.names, base.parents, arrays["offsets"], base.joint_axes, limits=base.limits,
-                        family="canonical")  # fmt: skip
+        try:
+            skel = Skeleton(tuple(meta["joints"]), arrays["parents"], arrays["offsets"], tuple(meta["joint_axes"]),
+                            arrays["pre_rotations"], arrays["limits"], meta["convention"], meta["family"])  # fmt: skip
+        except (KeyError, ValueError) as exc:
+            raise MotionFileError(f"model skeleton is malformed ({exc})", p) from exc
+        if skel.n_dofs != arrays["mean"].shape[-1]:
+            raise MotionFileError("model skeleton and eigen-motions disagree on the number of joint angles", p)
         pca = PCAMotionModel.from_arrays(
             arrays["mean"], arrays["components"], arrays["eigenvalues"], meta["cyclic"],
             arrays["training_alpha"], float(arrays["noise_variance"]),

@@ -66,3 +66,10 @@ def point_groups(skeleton: Skeleton, family: str | None = None) -> tuple[str, li
     fam = family or detect_family(skeleton)
     mapping = FAMILY_MAPS[fam]
     return fam, [[skeleton.index(n) for n in _sources(mapping[c])] for c in CANONICAL_JOINTS]
+
+
+def landmark(skeleton: Skeleton, canonical_name: str) -> str:
+    """The joint of ``skeleton`` that plays the role of a canonical joint (first of a ``"a+b"`` pair)."""
+    if skeleton.family == "canonical":
+        return canonical_name
+    return _sources(FAMILY_MAPS[detect_family(skeleton)][canonical_name])[0]

@@ -91,6 +91,11 @@ class Tracker:
     ):
         self.model = model
         self.skel = skeleton or model.skeleton
+        if not model.canonical:
+            raise ValueError(
+                f"tracking needs a model on the canonical body model; this one was learned on native "
+                f"{model.skeleton.family} joint angles (learn it without --native)"
+            )
         if self.skel.n_dofs != model.pca.n_dofs:
             raise ValueError("skeleton and model have different joint-angle counts")
         self.opt = options
