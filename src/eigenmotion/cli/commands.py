@@ -159,7 +159,11 @@ def _report(args) -> int:
     from ..viz.report import model_report
 
     model = MotionModel.load(args.model)
-    files = model_report(model, Path(args.output))
+    extra = {}
+    for other in args.compare or []:
+        m = MotionModel.load(other)
+        extra[f"{m.activity} ({Path(other).name})"] = m
+    files = model_report(model, Path(args.output), extra)
     for f in files:
         print(f"wrote {f}")
     return 0
@@ -169,6 +173,7 @@ def register_report(sub) -> None:
     p = sub.add_parser("report", help="write the model figures (PNG)")
     p.add_argument("model")
     p.add_argument("-o", "--output", required=True, help="folder")
+    p.add_argument("--compare", nargs="*", help="other models whose Q(m) curves share the plot (Fig. 1d)")
     p.set_defaults(run=_report)
 
 

@@ -11,12 +11,12 @@ from numpy.typing import NDArray
 
 from ..errors import MotionFileError
 from ..motion import Motion
-from ..retarget.canonical import CANONICAL_JOINTS
+from ..retarget.canonical import CANONICAL_JOINTS, canonical_skeleton
 from ..skeleton import Skeleton
 from .pca import PCAMotionModel, PoseEval, sample_phases
 
 FORMAT = "eigenmotion-motion-model"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: any skeleton stored; 1: canonical skeleton implied
 
 
 @dataclass
@@ -156,8 +156,12 @@ class MotionModel:
             raise MotionFileError(f"not an eigenmotion model file ({exc})", p) from exc
         if meta.get("format") != FORMAT:
             raise MotionFileError("not an eigenmotion model file (no format tag)", p)
-        if meta.get("version") != FORMAT_VERSION:
+        if meta.get("version") not in (1, FORMAT_VERSION):
             raise MotionFileError(f"model format version {meta.get('version')} is not supported", p)
+        if meta["version"] == 1:
+            base = canonical_skeleton()
+            arrays.update(parents=base.parents, pre_rotations=base.pre_rotations, limits=base.limits)
+            meta.update(joint_axes=list(base.joint_axes), convention=base.convention, family=base.family)
         try:
             skel = Skeleton(tuple(meta["joints"]), arrays["parents"], arrays["offsets"], tuple(meta["joint_axes"]),
                             arrays["pre_rotations"], arrays["limits"], meta["convention"], meta["family"])  # fmt: skip
