@@ -7,7 +7,7 @@ import numpy as np
 from eigenmotion.baselines import ParticleOptions, track_no_prior, track_particles
 from eigenmotion.cameras import Camera
 from eigenmotion.kinematics import forward
-from eigenmotion.tracking import JointProjectionTerm, Tracker
+from eigenmotion.tracking import JointProjectionTerm, Tracker, TrackerOptions
 from eigenmotion.tracking.global_fit import fit_global
 from tests.test_tracking import toy_model
 
@@ -26,7 +26,7 @@ def _scene(n=30, fps=30.0):
 
 def test_fused_window_equals_composable_window():
     model, _, _, term, _, _ = _scene()
-    tr = Tracker(model)
+    tr = Tracker(model, options=TrackerOptions(components=None))
     frames = np.arange(4, 7)
     pa, pb = tr._priors(3, np.array([0.2, 0.23]), np.zeros((2, 6)), np.zeros(3), 30.0)
     s = np.concatenate([[0.3, 0.1, -0.2], [0.25, 0.28, 0.31], np.tile([0, 1, 0.2, 0.1, 0.02, 0.0], 3)])

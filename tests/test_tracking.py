@@ -61,7 +61,7 @@ def test_window_jacobian_matches_finite_differences():
     kp = np.random.default_rng(1).normal(size=(10, 19, 2)) * 20 + [320, 240]
     kp[2, 4] = np.nan  # a missing joint
     term = JointProjectionTerm(cam, kp, np.arange(19), huber_px=None)
-    tr = Tracker(model)
+    tr = Tracker(model, options=TrackerOptions(components=None))
     frames = np.arange(3, 6)
     pa, pb = tr._priors(3, np.array([0.1, 0.12]), np.zeros((2, 6)), np.zeros(3), 30.0)
     fun = tr._window_fun([term], frames, pa, pb)

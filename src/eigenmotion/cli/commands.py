@@ -392,8 +392,9 @@ def _demo(args) -> int:
     print(f"walk model: {len(rep.segments)} cycles of subjects {sorted({g.subject for g in rep.segments})}, "
           f"m={model.n_components}, Q(m)={model.pca.q(model.n_components):.3f}, learned in {rep.seconds:.1f} s")  # fmt: skip
     test = data.trial(args.trial)
-    seq, result = evaluate_sequence(model, test.path, TrackerOptions(window=3))
-    print(f"tracked held-out walk {test.name} (subject {test.subject}) from its 2D joint projections:")
+    seq, result = evaluate_sequence(model, test.path, TrackerOptions(window=3), every=args.every)
+    print(f"tracked held-out walk {test.name} (subject {test.subject}) from its 2D joint projections "
+          f"at {seq.fps:g} fps (every {args.every}. mocap frame):")  # fmt: skip
     print(f"  {seq.frames} frames: 2D {seq.mean_2d_px:.2f} px, 3D {seq.mean_3d_mm:.1f} mm, "
           f"joint angle {seq.mean_angle_rad:.3f} rad; {seq.frames / seq.seconds:.0f} frames/s")  # fmt: skip
     write_bvh(result.motion(), out / f"{test.name}_tracked.bvh")
@@ -417,6 +418,7 @@ def register_demo(sub) -> None:
     p = sub.add_parser("demo", help="learn a walk model from the bundled data and track a held-out walk")
     p.add_argument("-o", "--output", default="eigenmotion-demo")
     p.add_argument("--trial", default="35_01", help="bundled held-out walk to track")
+    p.add_argument("--every", type=int, default=4, help="track every k-th mocap frame (4: 30 fps, as video)")
     p.set_defaults(run=_demo)
 
 

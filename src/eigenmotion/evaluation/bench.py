@@ -44,7 +44,9 @@ def run_bench(
         rate = float(mu0[1] - mu0[0]) if len(mu0) > 1 else 0.0
         for name, popt in (("condensation", condensation), ("annealed_pf", annealed)):
             started = time.perf_counter()
-            res = track_particles(model, skel, [term], seq.n_frames, seq.fps, float(mu0[0]), g0[0], rate, rng, popt)
+            res = track_particles(
+                tracker.model, skel, [term], seq.n_frames, seq.fps, float(mu0[0]), g0[0], rate, rng, popt
+            )
             per_method[name].append(score(seq, res, time.perf_counter() - started + init_s))
     methods = {}
     for name, results in per_method.items():

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -68,6 +68,15 @@ class MotionModel:
     def subjects(self) -> list[str]:
         return [t["subject"] for t in self.training]
 
+    @property
+    def max_components(self) -> int:
+        """How many eigen-motions the model holds (its m is the default in use)."""
+        return len(self.pca.eigen_motions_)
+
+    def with_components(self, m: int) -> MotionModel:
+        """The same model using its first ``m`` eigen-motions."""
+        return replace(self, pca=self.pca.truncated(m))
+
     def pose(self, mu, alpha) -> PoseEval:
         """psi(mu, alpha): joint angles (F, D) with derivatives in alpha and mu."""
         return self.pca.pose(mu, alpha)
@@ -123,9 +132,9 @@ class MotionModel:
         }
         arrays = {
             "mean": self.pca.mean_,
-            "components": self.pca.components_,
+            "components": self.pca.eigen_motions_,
             "eigenvalues": self.pca.eigenvalues_,
-            "training_alpha": self.pca.training_alpha_,
+            "training_alpha": self.pca._all_training_alpha,
             "noise_variance": np.array(self.pca.noise_variance_),
             "offsets": self.skeleton.offsets,
             "parents": self.skeleton.parents,
@@ -171,7 +180,7 @@ class MotionModel:
             raise MotionFileError("model skeleton and eigen-motions disagree on the number of joint angles", p)
         pca = PCAMotionModel.from_arrays(
             arrays["mean"], arrays["components"], arrays["eigenvalues"], meta["cyclic"],
-            arrays["training_alpha"], float(arrays["noise_variance"]),
+            arrays["training_alpha"], int(meta["n_components"]),
         )  # fmt: skip
         return cls(
             pca=pca,

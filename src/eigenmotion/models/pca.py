@@ -76,6 +76,7 @@ class PCAMotionModel:
     --------------------------
     mean_ : (S, D) mean motion Theta_0
     components_ : (m, S, D) eigen-motions Theta_i (orthonormal as flattened vectors)
+    eigen_motions_ : (r, S, D) every eigen-motion with a non-zero eigenvalue (components_ is the first m)
     eigenvalues_ : (r,) all non-zero eigenvalues lambda_i, decreasing
     n_components_ : int
     noise_variance_ : float, the PPCA sigma^2 (mean discarded variance per dimension)
@@ -118,28 +119,42 @@ class PCAMotionModel:
         else:
             m = int(np.searchsorted(q, self.variance - 1e-12) + 1)
         self.mean_ = mean.reshape(s, d)
-        self.components_ = vt[:m].reshape(m, s, d)
+        self.eigen_motions_ = vt.reshape(len(vt), s, d)
         self.eigenvalues_ = lam
-        self.n_components_ = m
-        dim = s * d
-        self.noise_variance_ = float(lam[m:].sum() / max(dim - m, 1))
-        self.training_alpha_ = (flat - mean) @ vt[:m].T
-        self._stack()
+        self._all_training_alpha = (flat - mean) @ vt.T
+        self._set_components(m)
         return self
+
+    def _set_components(self, m: int) -> None:
+        self.n_components_ = m
+        self.components_ = self.eigen_motions_[:m]
+        self.training_alpha_ = self._all_training_alpha[:, :m]
+        dim = self.mean_.size
+        self.noise_variance_ = float(self.eigenvalues_[m:].sum() / max(dim - m, 1))
+        self._stack()
+
+    def truncated(self, m: int) -> PCAMotionModel:
+        """The same model with its first ``m`` eigen-motions (1 <= m <= all that are stored)."""
+        if not 1 <= m <= len(self.eigen_motions_):
+            raise ValueError(f"m must be between 1 and {len(self.eigen_motions_)}, got {m}")
+        out = PCAMotionModel(n_components=m, variance=self.variance, cyclic=self.cyclic)
+        out.mean_, out.eigen_motions_, out.eigenvalues_ = self.mean_, self.eigen_motions_, self.eigenvalues_
+        out._all_training_alpha = self._all_training_alpha
+        out._set_components(m)
+        return out
 
     def _stack(self) -> None:
         self._basis = np.concatenate([self.mean_[None], self.components_], axis=0)  # (m + 1, S, D)
 
     @classmethod
-    def from_arrays(cls, mean, components, eigenvalues, cyclic, training_alpha, noise_variance) -> PCAMotionModel:
-        obj = cls(n_components=len(components), cyclic=cyclic)
+    def from_arrays(cls, mean, eigen_motions, eigenvalues, cyclic, training_alpha, n_components) -> PCAMotionModel:
+        """Rebuild a fitted model (``eigen_motions`` and ``training_alpha`` may hold more than m)."""
+        obj = cls(n_components=n_components, cyclic=cyclic)
         obj.mean_ = np.asarray(mean, float)
-        obj.components_ = np.asarray(components, float)
+        obj.eigen_motions_ = np.asarray(eigen_motions, float)
         obj.eigenvalues_ = np.asarray(eigenvalues, float)
-        obj.n_components_ = len(components)
-        obj.training_alpha_ = np.asarray(training_alpha, float)
-        obj.noise_variance_ = float(noise_variance)
-        obj._stack()
+        obj._all_training_alpha = np.asarray(training_alpha, float)
+        obj._set_components(int(n_components))
         return obj
 
     # ----------------------------------------------------------------- queries

@@ -10,7 +10,7 @@ case at the wrap. After solving, frame t's estimate is committed and the window 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -33,7 +33,9 @@ class TrackerOptions:
     root angles (rad/s^2) and phase (1/s^2) — a second difference over frames of length dt is
     ``accel * dt^2`` — and ``sigma_alpha_rate`` is the random-walk rate of the style (per
     sqrt(s)), so that its change between consecutive windows has sd ``rate * sqrt(dt)``.
-    The weights are the inverse variances. ``style_prior`` adds the PPCA prior on alpha (in
+    ``components`` is how many of the model's eigen-motions the tracker uses (None: the model's
+    m, chosen by Q(m) >= 0.9); more than m fit held-out styles better, with the PPCA prior
+    keeping the extra coefficients small. The weights are the inverse variances. ``style_prior`` adds the PPCA prior on alpha (in
     units of its standard deviations). ``cadence_prior`` (cyclic models) pulls the phase rate
     towards the training cycles' mean rate, in units of their spread (floored at 20 %); it
     keeps the first windows, which have no history yet, from settling on a half- or
@@ -43,11 +45,12 @@ class TrackerOptions:
 
     window: int = 3
     iterations: int = 10
+    components: int | None = 24
     sigma_root_accel: float = 72.0
     sigma_rot_accel: float = 144.0
     sigma_mu_accel: float = 4.0
-    sigma_alpha_rate: float = 0.22
-    style_prior: float = 20.0
+    sigma_alpha_rate: float = 0.5
+    style_prior: float = 1.0
     cadence_prior: float = 5.0
     obs_weight_ratio: float = 1.0
     divergence_factor: float = 20.0
@@ -83,12 +86,17 @@ class TrackResult:
         return Motion(self.skeleton, self.g[:, :3], self.g[:, 3:], self.angles, fps=self.fps, source="tracked")
 
 
+INIT_COMPONENTS = 5  # eigen-motions used by the start search (it starts from the mean style)
+
+
 class Tracker:
     """Sliding-window LM tracker of a :class:`MotionModel` against composable terms."""
 
     def __init__(
         self, model: MotionModel, skeleton: Skeleton | None = None, options: TrackerOptions = TrackerOptions()
     ):
+        if options.components is not None and model.canonical:
+            model = model.with_components(min(options.components, model.max_components))
         self.model = model
         self.skel = skeleton or model.skeleton
         if not model.canonical:
@@ -370,7 +378,8 @@ class Tracker:
         if not np.all(np.isfinite(s)):
             return True
         alpha = s[: self.m]
-        if np.sqrt(np.sum((alpha / self._sd_alpha) ** 2)) > self.opt.max_style_sd:
+        # prior distance of the style; under the prior its square is chi-square with m dofs
+        if np.sqrt(np.sum((alpha / self._sd_alpha) ** 2)) > self.opt.max_style_sd + np.sqrt(self.m):
             return True
         if len(recent) >= 5 and per_frame > self.opt.divergence_factor * (np.median(recent) + 1.0):
             return True
@@ -436,6 +445,15 @@ class Tracker:
 
         ``phases`` fixes the start phase and rate (two values: mu at ``start`` and ``start + 1``).
         """  # fmt: skip
+        if self.m > INIT_COMPONENTS and fun is None:
+            # the grid starts from the mean style: search with few eigen-motions, pad the rest with 0
+            sub = Tracker(self.model.with_components(INIT_COMPONENTS), self.skel, replace(self.opt, components=None))
+            cost, s_sub = sub._initial_search(terms, n_frames, fps, start, root_guess, None, phases)
+            if s_sub is None:
+                return cost, None
+            return cost, np.concatenate(
+                [s_sub[:INIT_COMPONENTS], np.zeros(self.m - INIT_COMPONENTS), s_sub[INIT_COMPONENTS:]]
+            )
         o = self.opt
         f = min(max(1, o.window), n_frames - start)
         frames = np.arange(start, start + f)
