@@ -44,7 +44,10 @@ class StyleClassifier:
         return cls(model.pca.training_alpha_, labels, np.sqrt(model.pca.eigenvalues_[:m]))
 
     def predict(self, alpha: NDArray) -> Prediction:
-        d = np.linalg.norm((self.alpha - np.asarray(alpha, float)) / self.scale, axis=1)
+        """Nearest training label; a longer alpha (a tracker using more eigen-motions than the
+        model's m) is cut to the classifier's dimensions, the eigen-motions being nested."""
+        a = np.asarray(alpha, float)[: self.alpha.shape[1]]
+        d = np.linalg.norm((self.alpha - a) / self.scale, axis=1)
         best: dict[str, float] = {}
         for lab, dist in zip(self.labels, d, strict=True):
             best[lab] = min(best.get(lab, np.inf), float(dist))
