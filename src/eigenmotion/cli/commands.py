@@ -178,7 +178,7 @@ def register_report(sub) -> None:
 
 
 def _tracker_options(args) -> TrackerOptions:
-    return TrackerOptions(window=args.window, obs_weight_ratio=args.weights)
+    return TrackerOptions(window=args.window, obs_weight_ratio=args.weights, components=args.components or None)
 
 
 def _evaluate(args) -> int:
@@ -209,6 +209,8 @@ def _evaluate(args) -> int:
 def _add_tracking_options(p) -> None:
     p.add_argument("--window", type=int, default=3, help="frames per sliding window f")
     p.add_argument("--weights", type=float, default=1.0, help="observation / smoothness weight ratio")
+    p.add_argument("--components", type=int, default=TrackerOptions().components,
+                   help="eigen-motions the tracker uses (0: the model's m)")  # fmt: skip
 
 
 def register_evaluate(sub) -> None:
@@ -349,7 +351,7 @@ def _bench(args) -> int:
         model, paths, every=args.every, seed=args.seed,
         condensation=ParticleOptions(particles=args.particles, layers=1),
         annealed=ParticleOptions(particles=args.annealed_particles, layers=args.layers),
-        noise_px=args.noise_px, drop=args.drop,
+        noise_px=args.noise_px, drop=args.drop, options=_tracker_options(args),
     )  # fmt: skip
     lm = result["methods"]["lm"]
     print(f"{len(paths)} sequences, every {args.every}. frame(s); same model, likelihood and initialisation")
@@ -357,6 +359,7 @@ def _bench(args) -> int:
     for name, r in result["methods"].items():
         print(f"{name:16s}{r['fps']:12.1f}{r['mean_3d_mm']:10.1f}{r['mean_2d_px']:9.2f}{lm['fps'] / r['fps']:22.1f}")
     print(f"speed-up of LM over the annealed particle filter: {result['speedup_vs_annealed_pf']:.1f}x")
+    print(f"LM tracking alone (without its start search): {result['lm_track_only_fps']:.0f} frames/s")
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2))
     return 0
@@ -372,6 +375,7 @@ def register_bench(sub) -> None:
     p.add_argument("--layers", type=int, default=5, help="annealing layers")
     p.add_argument("--noise-px", type=float, default=0.0)
     p.add_argument("--drop", type=float, default=0.0)
+    _add_tracking_options(p)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json")
     p.set_defaults(run=_bench)

@@ -26,6 +26,7 @@ def run_bench(
     annealed = annealed or ParticleOptions(particles=500, layers=5)
     per_method: dict[str, list[SequenceResult]] = {"lm": [], "no_prior": [], "condensation": [], "annealed_pf": []}
     rng = np.random.default_rng(seed)
+    track_only = [0.0, 0]
     for path in paths:
         seq = synthetic_sequence(path, every=every, seed=seed, noise_px=noise_px, drop=drop)
         skel = seq.truth_canonical.skeleton
@@ -36,6 +37,8 @@ def run_bench(
         init_s = time.perf_counter() - started
         started = time.perf_counter()
         res = tracker.track([term], seq.n_frames, seq.fps, mu0=mu0, g0=g0)
+        track_only[0] += time.perf_counter() - started
+        track_only[1] += seq.n_frames
         per_method["lm"].append(score(seq, res, time.perf_counter() - started + init_s))
         x0 = np.concatenate([g0[0], model.pose(mu0[:1], np.zeros(model.n_components)).pose[0]])
         started = time.perf_counter()
@@ -57,6 +60,8 @@ def run_bench(
         "methods": methods,
         "speedup_vs_annealed_pf": methods["lm"]["fps"] / max(methods["annealed_pf"]["fps"], 1e-12),
         "speedup_vs_condensation": methods["lm"]["fps"] / max(methods["condensation"]["fps"], 1e-12),
+        "lm_track_only_fps": track_only[1] / max(track_only[0], 1e-12),
+        "lm_components": tracker.m,
         "sequences": [str(p) for p in paths],
         "noise_px": noise_px,
         "drop": drop,
