@@ -174,3 +174,17 @@ def test_native_single_family_model(tmp_path):
 
     with pytest.raises(ValueError, match="canonical body model"):
         Tracker(back)
+
+
+def test_truncated_model_equals_a_model_fitted_with_that_m():
+    rng = np.random.default_rng(8)
+    x = rng.normal(size=(15, 10, 4))
+    full = PCAMotionModel(n_components=2).fit(x)
+    assert len(full.eigen_motions_) == 14
+    for m in (1, 5, 14):
+        a, b = full.truncated(m), PCAMotionModel(n_components=m).fit(x)
+        np.testing.assert_allclose(a.components_, b.components_, atol=1e-10)
+        np.testing.assert_allclose(a.training_alpha_, b.training_alpha_, atol=1e-10)
+        assert a.noise_variance_ == pytest.approx(b.noise_variance_)
+    with pytest.raises(ValueError, match="between 1 and 14"):
+        full.truncated(15)

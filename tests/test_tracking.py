@@ -95,3 +95,22 @@ def test_tracker_recovers_a_model_motion_from_2d():
     assert np.isfinite(res.cost).all()
     reproj = np.linalg.norm(cam.project(res.joints3d) - kp, axis=-1)
     assert reproj.mean() < 1.0  # pixels
+
+
+def test_golf_phase_from_the_2d_hand_track():
+    from eigenmotion import data
+    from eigenmotion.evaluation.protocol import synthetic_sequence
+    from eigenmotion.models import learn
+
+    swings = data.select("golf")
+    model, _ = learn([t.path for t in swings if t.name != "64_03"], "golf")
+    seq = synthetic_sequence(data.trial("64_03").path, every=2)
+    mu = Tracker(model, seq.truth_canonical.skeleton).phase_from_hands([seq.term()], seq.n_frames, seq.fps)
+    assert mu is not None
+    assert mu.min() == 0.0 and mu.max() == 1.0 and np.all(np.diff(mu) >= 0)
+    # the swing found in 2D starts within 0.25 s of the one found in the 3D capture
+    from eigenmotion.cycles import detect_swing
+
+    begin_3d = detect_swing(seq.truth_canonical).keys[0]
+    begin_2d = int(np.flatnonzero(mu > 0)[0]) - 1
+    assert abs(begin_2d - begin_3d) <= 0.25 * seq.fps
