@@ -96,3 +96,22 @@ def test_track_rejects_wrong_image_size(model_file, tmp_path, capsys):
                  "-o", str(tmp_path / "o")])  # fmt: skip
     assert code == 2
     assert "wrong image size" in capsys.readouterr().err
+
+
+def test_overlay_on_video_frames(tmp_path):
+    import matplotlib.pyplot as plt
+
+    from eigenmotion.cameras import Camera
+    from eigenmotion.retarget import canonical_skeleton
+    from eigenmotion.viz.report import frame_images, overlay_frames
+
+    for t in range(3):
+        plt.imsave(tmp_path / f"f{t}.png", np.full((48, 64, 3), 0.5))
+    skel = canonical_skeleton()
+    joints = np.repeat(skel.rest_positions()[None] + [0, 1.0, 0], 3, axis=0)
+    cam = Camera.look_at([5, 1, 0], [0, 1, 0], 30, 64, 48)
+    written = overlay_frames(cam, joints, None, skel.parents, frame_images(tmp_path), tmp_path / "out")
+    assert len(written) == 3
+    img = plt.imread(written[0])
+    assert img.shape[:2] == (48, 64)
+    assert np.abs(img[..., :3] - 0.5).max() > 0.1  # the skeleton was drawn over the frame

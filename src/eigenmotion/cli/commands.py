@@ -261,12 +261,18 @@ def _track(args) -> int:
         "joints3d": result.joints3d.round(5).tolist(), "cost": result.cost.tolist(),
     }  # fmt: skip
     out.with_suffix(".json").write_text(json.dumps(summary))
-    if args.overlay:
-        from ..viz.report import overlay_strip
+    if args.overlay or args.frames:
+        from ..viz.report import frame_images, overlay_frames, overlay_strip
 
-        overlay_strip(
-            cam, result.joints3d, term.keypoints, result.skeleton.parents, out.with_name(out.name + "_overlay.png")
-        )
+        images = frame_images(Path(args.frames)) if args.frames else None
+        if images is not None and len(images) != len(result.mu):
+            print(f"warning: {len(images)} frames in {args.frames} for {len(result.mu)} keypoint frames; "
+                  "overlaying the first ones", file=sys.stderr)  # fmt: skip
+        overlay_strip(cam, result.joints3d, term.keypoints, result.skeleton.parents,
+                      out.with_name(out.name + "_overlay.png"), images=images)  # fmt: skip
+        if images is not None:
+            overlay_frames(cam, result.joints3d, term.keypoints, result.skeleton.parents, images,
+                           out.with_name(out.name + "_overlay"))  # fmt: skip
     print(f"tracked {len(result.mu)} frames; mean cost {result.cost.mean():.2f} px^2 per frame"
           + (f"; windows re-initialised at frames {result.reinitialised[:10]}" if result.reinitialised else ""))  # fmt: skip
     print(f"wrote {out.with_suffix('.bvh')}, {out.with_suffix('.npz')}, {out.with_suffix('.json')}")
@@ -284,6 +290,7 @@ def register_track(sub) -> None:
     p.add_argument("--height", type=float, help="subject height (m) to scale the model's skeleton")
     p.add_argument("--robust", type=float, default=None, metavar="PX", help="Huber loss threshold (pixels)")
     p.add_argument("--overlay", action="store_true", help="also write an overlay strip PNG")
+    p.add_argument("--frames", help="folder of the video's frames (.png/.jpg): overlay drawn on them, one PNG each")
     _add_tracking_options(p)
     p.set_defaults(run=_track)
 

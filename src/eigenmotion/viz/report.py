@@ -157,27 +157,63 @@ def model_report(model: MotionModel, out: Path, extra: dict[str, MotionModel] | 
     return files
 
 
-def overlay_strip(camera, joints3d, keypoints, parents, path: Path, frames: int = 8) -> Path:
-    """Projected tracked skeleton (lines) over the observed 2D joints (dots), a strip of frames."""
+def _draw_overlay(ax, camera, joints3d_t, keypoints_t, parents, image=None) -> None:
+    if image is not None:
+        ax.imshow(image, extent=(0, camera.width, camera.height, 0))
+    uv = camera.project(joints3d_t)
+    for j, p in enumerate(parents):
+        if p >= 0:
+            ax.plot(uv[[p, j], 0], uv[[p, j], 1], color="C0", lw=1.5)
+    if keypoints_t is not None:
+        ax.scatter(keypoints_t[:, 0], keypoints_t[:, 1], s=6, color="C3")
+    ax.set_xlim(0, camera.width)
+    ax.set_ylim(camera.height, 0)
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def frame_images(folder: Path) -> list[Path]:
+    """Image files of a folder of video frames, in name order."""
+    files = sorted(p for p in Path(folder).iterdir() if p.suffix.lower() in (".png", ".jpg", ".jpeg"))
+    if not files:
+        raise ValueError(f"{folder}: no .png / .jpg frames")
+    return files
+
+
+def overlay_strip(camera, joints3d, keypoints, parents, path: Path, frames: int = 8, images=None) -> Path:
+    """Projected tracked skeleton (lines) over the observed 2D joints (dots), a strip of frames,
+    drawn on the video frames when ``images`` (one file per tracked frame) are given (Fig. 12)."""
     plt = _plt()
     idx = np.linspace(0, len(joints3d) - 1, frames).astype(int)
     fig, axes = plt.subplots(1, frames, figsize=(2 * frames, 2.4))
     for ax, t in zip(np.atleast_1d(axes), idx, strict=True):
-        uv = camera.project(joints3d[t])
-        for j, p in enumerate(parents):
-            if p >= 0:
-                ax.plot(uv[[p, j], 0], uv[[p, j], 1], color="C0", lw=1.5)
-        ax.scatter(keypoints[t, :, 0], keypoints[t, :, 1], s=6, color="C3")
-        ax.set_xlim(0, camera.width)
-        ax.set_ylim(camera.height, 0)
-        ax.set_aspect("equal")
+        image = plt.imread(images[t]) if images is not None and t < len(images) else None
+        _draw_overlay(ax, camera, joints3d[t], None if keypoints is None else keypoints[t], parents, image)
         ax.set_title(f"frame {t}", fontsize=8)
-        ax.set_xticks([])
-        ax.set_yticks([])
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
 
 
-__all__ = ["CANONICAL_JOINTS", "model_report", "overlay_strip"]
+def overlay_frames(camera, joints3d, keypoints, parents, images, out: Path) -> list[Path]:
+    """One overlay PNG per video frame in ``out`` (the frames a video tool can join)."""
+    plt = _plt()
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for t, image_path in enumerate(images[: len(joints3d)]):
+        image = plt.imread(image_path)
+        h, w = image.shape[:2]
+        fig = plt.figure(figsize=(w / 100, h / 100), dpi=100)
+        ax = fig.add_axes((0, 0, 1, 1))
+        _draw_overlay(ax, camera, joints3d[t], None if keypoints is None else keypoints[t], parents, image)
+        ax.axis("off")
+        target = out / f"overlay_{t:05d}.png"
+        fig.savefig(target, dpi=100)
+        plt.close(fig)
+        written.append(target)
+    return written
+
+
+__all__ = ["CANONICAL_JOINTS", "frame_images", "model_report", "overlay_frames", "overlay_strip"]
