@@ -127,7 +127,10 @@ class Tracker:
         w_g = np.array([1.0 / (o.sigma_root_accel * dt2)] * 3 + [1.0 / (o.sigma_rot_accel * dt2)] * 3)
         return w_mu, w_g, 1.0 / (o.sigma_alpha_rate / np.sqrt(fps))
 
-    def _priors(self, f: int, prev_mu: NDArray, prev_g: NDArray, alpha_hat: NDArray | None, fps: float):
+    def _priors(
+        self, f: int, prev_mu: NDArray, prev_g: NDArray, alpha_hat: NDArray | None, fps: float,
+        activity: NDArray | None = None,
+    ):  # fmt: skip
         """Linear prior residuals A s - b over the window state s = [alpha, mu (f), g (6f)]."""
         m = self.m
         n_state = m + f + 6 * f
@@ -160,10 +163,10 @@ class Tracker:
             rate, sd = self._cadence(fps)
             w = np.sqrt(self.opt.cadence_prior) / sd
             for j in range(f):
-                # (mu_j - mu_{j-1} - rate) / sd, the previous phase possibly fixed history
+                # (mu_j - mu_{j-1} - rate * activity_j) / sd, the previous phase possibly fixed history
                 a = np.zeros(n_state)
                 a[m + j] = w
-                b = w * rate
+                b = w * rate * (1.0 if activity is None else float(activity[j]))
                 if j >= 1:
                     a[m + j - 1] = -w
                 elif len(hist_mu):
@@ -273,6 +276,7 @@ class Tracker:
             g0 = g_init if g0 is None else g0
         mu_guess = np.asarray(mu0, float)
         g_guess = np.broadcast_to(np.asarray(g0, float), (n_frames, 6)).copy()
+        activity = self.limb_activity(terms, n_frames, fps)
         out_alpha = np.zeros((n_frames, self.m))
         out_mu = np.zeros(n_frames)
         out_g = np.zeros((n_frames, 6))
@@ -298,7 +302,7 @@ class Tracker:
                     mu[-1] = mu[-2] + (mu_guess[t + f - 1] - mu_guess[t + f - 2]) if f > 1 else mu[-1]
             s0 = np.concatenate([alpha, mu, g.reshape(-1)])
             hist = slice(max(0, t - 2), t)
-            pa, pb = self._priors(f, out_mu[hist], out_g[hist], alpha_hat, fps)
+            pa, pb = self._priors(f, out_mu[hist], out_g[hist], alpha_hat, fps, activity[frames])
             fun = self._window_fun(terms, frames, pa, pb)
             res = levenberg_marquardt(fun, s0, lm_opt)
             per_frame = res.cost / f
@@ -306,7 +310,10 @@ class Tracker:
                 # restart from the last committed frame's motion, style reset towards the mean
                 reinit.append(t)
                 base_mu = out_mu[t - 1] + (out_mu[t - 1] - out_mu[t - 2] if t > 1 else 0.0) if t > 0 else mu_guess[t]
-                rate = out_mu[t - 1] - out_mu[t - 2] if t > 1 else self._rate(n_frames, fps)
+                if self.model.cyclic:  # the expected cadence, not a possibly stalled history
+                    rate = self._cadence(fps)[0] * float(activity[t])
+                else:
+                    rate = out_mu[t - 1] - out_mu[t - 2] if t > 1 else self._rate(n_frames, fps)
                 mu_r = base_mu + rate * np.arange(f)
                 g_r = np.repeat(out_g[t - 1 : t] if t > 0 else g_guess[t : t + 1], f, axis=0)
                 s_r = np.concatenate([0.5 * alpha, mu_r, g_r.reshape(-1)])
@@ -340,6 +347,39 @@ class Tracker:
         angles = self.model.pose(out_mu, out_alpha).pose
         joints = forward(self.skel, out_g[:, :3], out_g[:, 3:], angles)
         return TrackResult(out_alpha, out_mu, out_g, angles, joints, cost, iters, self.skel, fps, reinit)
+
+    def limb_activity(self, terms, n_frames: int, fps: float) -> NDArray:
+        """Per frame, how much the legs move in the images, 0 (standing) to 1 (walking or running).
+
+        The speed of the ankles relative to the hips, in body heights per second, smoothed over
+        half a second and divided by half its 80th percentile over the sequence, clipped to
+        [0, 1]. The cadence prior expects the phase to advance at ``activity`` times the
+        training rate, so that a subject standing still holds the phase instead of being
+        forced through steps. Ones when no term shows both ankles and hips.
+        """
+        from scipy.ndimage import uniform_filter1d
+
+        names = self.skel.names
+        for term in terms:
+            if not isinstance(term, JointProjectionTerm):
+                continue
+            cols = {names[j]: k for k, j in enumerate(term.joints)}
+            if not all(n in cols for n in ("l_ankle", "r_ankle", "l_hip", "r_hip")):
+                continue
+            kp = term.keypoints
+            hips = 0.5 * (kp[:, cols["l_hip"]] + kp[:, cols["r_hip"]])
+            rel = np.stack([kp[:, cols["l_ankle"]] - hips, kp[:, cols["r_ankle"]] - hips], axis=1)
+            height = np.nanmedian(np.linalg.norm(kp[:, cols["l_ankle"]] - hips, axis=-1)) * 2.0
+            speed = np.linalg.norm(np.diff(rel, axis=0), axis=-1).mean(-1) * fps / max(height, 1.0)
+            speed = np.concatenate([speed[:1], speed])
+            ok = np.isfinite(speed)
+            if ok.sum() < 3:
+                break
+            speed = np.interp(np.arange(n_frames), np.flatnonzero(ok), speed[ok])
+            smooth = uniform_filter1d(speed, max(1, int(0.5 * fps)), mode="nearest")
+            ref = 0.5 * np.percentile(smooth, 80)
+            return np.clip(smooth / ref, 0.0, 1.0) if ref > 0 else np.ones(n_frames)
+        return np.ones(n_frames)
 
     def _cadence(self, fps: float) -> tuple[float, float]:
         """Mean phase advance per frame of the training cycles and its spread (>= 20 %)."""
