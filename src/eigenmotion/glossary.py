@@ -26,5 +26,4 @@ Phase
 """
 
 AXES = "xyz"
-UP_AXIS = 1
 METRES_PER_INCH = 0.0254

@@ -19,6 +19,7 @@ from ..kinematics import forward, forward_with_jacobian
 from ..models import MotionModel
 from ..motion import Motion
 from ..skeleton import Skeleton
+from . import cues
 from .fused import projection_window
 from .lm import LMOptions, levenberg_marquardt
 from .terms import JointProjectionTerm
@@ -349,37 +350,8 @@ class Tracker:
         return TrackResult(out_alpha, out_mu, out_g, angles, joints, cost, iters, self.skel, fps, reinit)
 
     def limb_activity(self, terms, n_frames: int, fps: float) -> NDArray:
-        """Per frame, how much the legs move in the images, 0 (standing) to 1 (walking or running).
-
-        The speed of the ankles relative to the hips, in body heights per second, smoothed over
-        half a second and divided by half its 80th percentile over the sequence, clipped to
-        [0, 1]. The cadence prior expects the phase to advance at ``activity`` times the
-        training rate, so that a subject standing still holds the phase instead of being
-        forced through steps. Ones when no term shows both ankles and hips.
-        """
-        from scipy.ndimage import uniform_filter1d
-
-        names = self.skel.names
-        for term in terms:
-            if not isinstance(term, JointProjectionTerm):
-                continue
-            cols = {names[j]: k for k, j in enumerate(term.joints)}
-            if not all(n in cols for n in ("l_ankle", "r_ankle", "l_hip", "r_hip")):
-                continue
-            kp = term.keypoints
-            hips = 0.5 * (kp[:, cols["l_hip"]] + kp[:, cols["r_hip"]])
-            rel = np.stack([kp[:, cols["l_ankle"]] - hips, kp[:, cols["r_ankle"]] - hips], axis=1)
-            height = np.nanmedian(np.linalg.norm(kp[:, cols["l_ankle"]] - hips, axis=-1)) * 2.0
-            speed = np.linalg.norm(np.diff(rel, axis=0), axis=-1).mean(-1) * fps / max(height, 1.0)
-            speed = np.concatenate([speed[:1], speed])
-            ok = np.isfinite(speed)
-            if ok.sum() < 3:
-                break
-            speed = np.interp(np.arange(n_frames), np.flatnonzero(ok), speed[ok])
-            smooth = uniform_filter1d(speed, max(1, int(0.5 * fps)), mode="nearest")
-            ref = 0.5 * np.percentile(smooth, 80)
-            return np.clip(smooth / ref, 0.0, 1.0) if ref > 0 else np.ones(n_frames)
-        return np.ones(n_frames)
+        """Per-frame leg activity in [0, 1] (see :func:`cues.limb_activity`)."""
+        return cues.limb_activity(self.skel, terms, n_frames, fps)
 
     def _cadence(self, fps: float) -> tuple[float, float]:
         """Mean phase advance per frame of the training cycles and its spread (>= 20 %)."""
@@ -440,36 +412,8 @@ class Tracker:
         return (mu0 if keyed is None else keyed), g0
 
     def phase_from_hands(self, terms, n_frames: int, fps: float) -> NDArray | None:
-        """Acyclic models (golf): phase through the key postures found in the 2D hand track.
-
-        The hands' image height relative to the hips (or to the other joints) gives the top of
-        the backswing, the hit and the finish as for motion capture; the phase is piecewise
-        linear through the model's key phases and clamped outside the swing (section 5.4.1).
-        Returns None when no swing is found in the keypoints.
-        """
-        from ..cycles import CycleDetectionError, swing_key_frames
-
-        names = self.skel.names
-        for term in terms:
-            if not isinstance(term, JointProjectionTerm) or len(self.model.key_phases) < 2:
-                continue
-            cols = {names[j]: k for k, j in enumerate(term.joints)}
-            hands = [cols[n] for n in ("l_wrist", "r_wrist") if n in cols]
-            if not hands:
-                continue
-            ref = [cols[n] for n in ("l_hip", "r_hip", "pelvis") if n in cols] or list(range(len(term.joints)))
-            v = term.keypoints[..., 1]
-            h = np.nanmean(v[:, ref], axis=1) - np.nanmean(v[:, hands], axis=1)
-            ok = np.isfinite(h)
-            if ok.sum() < 10:
-                continue
-            h = np.interp(np.arange(n_frames), np.flatnonzero(ok), h[ok])
-            try:
-                keys = swing_key_frames(h, fps)
-            except CycleDetectionError:
-                continue
-            return np.interp(np.arange(n_frames), keys, self.model.key_phases)
-        return None
+        """Acyclic models: phase through the key postures of the 2D hand track (see :mod:`cues`)."""
+        return cues.phase_from_hands(self.skel, self.model.key_phases, terms, n_frames, fps)
 
     def _initial_search(
         self,
@@ -528,24 +472,4 @@ class Tracker:
         return mu0, g0
 
     def _root_guess(self, terms, frame: int = 0) -> NDArray:
-        """Root position from one frame's 2D keypoints and the model's body height."""
-        for term in terms:
-            if isinstance(term, JointProjectionTerm):
-                kp = term.keypoints[frame]
-                ok = np.isfinite(kp).all(-1)
-                if ok.sum() < 2:
-                    continue
-                cam = term.camera
-                rest = self.skel.rest_positions()
-                height = float(np.ptp(rest[:, 1]))
-                px = float(np.ptp(kp[ok, 1]))
-                depth = cam.K[1, 1] * height / max(px, 1.0)
-                centre = kp[ok].mean(0)
-                ray = np.linalg.solve(cam.K, np.array([centre[0], centre[1], 1.0]))
-                return cam.R_cam_world.T @ (ray * depth - cam.t_cam_world)
-            pts = getattr(term, "points", None)
-            if pts is not None:
-                p0 = pts[frame][np.isfinite(pts[frame]).all(-1)]
-                if len(p0):
-                    return p0.mean(0)
-        return np.zeros(3)
+        return cues.root_guess(self.skel, terms, frame)
