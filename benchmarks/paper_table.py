@@ -6,7 +6,8 @@ Model: walks of CMU subjects 02, 06, 07, 08 (bundled). Training sequences: one w
 of those subjects; held-out sequences: subjects 35 and 10, never used for training (10_04
 starts with the subject standing for about a second, which no walking model describes).
 Rows: window f = 3 / 5, all joints / the paper's 9, observation-to-prior weight ratio
-0.1 / 1 / 10, and 2 px noise with 10 % of the joints dropped.
+0.1 / 1 / 10, and 2 px noise with 10 % of the joints dropped. ``--loso`` adds a
+leave-one-subject-out pass over the six walking subjects (model from the other five).
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--json")
     ap.add_argument("--every", type=int, default=1)
+    ap.add_argument("--loso", action="store_true", help="also leave each walking subject out in turn")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     t0 = time.perf_counter()
@@ -60,6 +62,21 @@ def main() -> None:
         tr, te = entry["training"], entry["held_out"]
         print(f"{name:26s}| {tr['mean_2d_px']:13.2f} {tr['mean_3d_mm']:7.1f} {tr['mean_angle_rad']:10.3f}     "
               f"| {te['mean_2d_px']:13.2f} {te['mean_3d_mm']:7.1f} {te['mean_angle_rad']:10.3f}     | {min(fps):.0f}")  # fmt: skip
+    if args.loso:
+        # leave one walking subject out: a model from the other five subjects tracks its walk
+        print("leave-one-subject-out (all joints, f=3):")
+        subjects = sorted({t.subject for t in data.select("walk")})
+        loso = {}
+        for subject in subjects:
+            fold, _ = learn([t.path for t in data.select("walk") if t.subject != subject], "walk")
+            trial = data.select("walk", subjects={subject})[0]
+            res, _ = evaluate_sequence(fold, trial.path, TrackerOptions(), every=args.every)
+            loso[trial.name] = res.summary()
+            print(
+                f"  {trial.name}: 2D {res.mean_2d_px:.2f} px, 3D {res.mean_3d_mm:.1f} mm, {res.mean_angle_rad:.3f} rad"
+            )
+        table["leave_one_subject_out"] = loso
+        print(f"  mean 3D {sum(r['mean_3d_mm'] for r in loso.values()) / len(loso):.1f} mm over {len(loso)} subjects")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(table, fh, indent=2)
