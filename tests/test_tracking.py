@@ -114,3 +114,18 @@ def test_golf_phase_from_the_2d_hand_track():
     begin_3d = detect_swing(seq.truth_canonical).keys[0]
     begin_2d = int(np.flatnonzero(mu > 0)[0]) - 1
     assert abs(begin_2d - begin_3d) <= 0.25 * seq.fps
+
+
+def test_mean_skeleton_scale_is_estimated_from_the_floor():
+    from eigenmotion import data
+    from eigenmotion.evaluation.protocol import scaled_skeleton, synthetic_sequence
+    from eigenmotion.models import learn
+
+    model, _ = learn([data.trial(n).path for n in ("07_02", "08_01", "02_01")], "walk")
+    seq = synthetic_sequence(data.trial("35_01").path, every=4)
+    true_ratio = np.ptp(seq.truth_canonical.skeleton.rest_positions()[:, 1]) / np.ptp(
+        model.skeleton.rest_positions()[:, 1]
+    )
+    est = scaled_skeleton(model, seq)
+    est_ratio = np.ptp(est.rest_positions()[:, 1]) / np.ptp(model.skeleton.rest_positions()[:, 1])
+    assert abs(est_ratio - true_ratio) < 0.05

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -203,21 +203,28 @@ def scale_skeleton(base: Skeleton, scale: float) -> Skeleton:
                     family=base.family)  # fmt: skip
 
 
-def scaled_skeleton(model: MotionModel, seq: SyntheticSequence, options: TrackerOptions | None = None) -> Skeleton:
-    """The model's mean skeleton with a scale estimated from the 2D joints of the first frames.
+TOE_CLEARANCE_M = 0.03  # height of the canonical toe point (ball of the foot) when it is on the floor
 
-    Scales from 0.8 to 1.2 are tried; each is fitted to the first window (phase, heading, root
-    and style from the automatic initialisation) and the lowest observation energy wins. Under
-    perspective, size and distance trade off, so the estimate is only as good as the
-    perspective cues in the first frames.
+
+def scaled_skeleton(
+    model: MotionModel, seq: SyntheticSequence, options: TrackerOptions | None = None, seconds: float = 1.5
+) -> Skeleton:
+    """The model's mean skeleton with a scale estimated from the 2D joints and the floor.
+
+    From 2D alone the scale is not observable: scaling the body and its distance about the
+    camera centre leaves every projection unchanged. What fixes it is the floor (y = 0 in the
+    camera's world frame): the first ``seconds`` are tracked with the mean skeleton, and the
+    scale about the camera centre that puts the lower toe of each frame on the floor (median
+    over frames) is the estimate, clipped to [0.7, 1.3].
     """
-    best = (np.inf, 1.0)
-    for scale in np.linspace(0.8, 1.2, 9):
-        tracker = Tracker(model, scale_skeleton(model.skeleton, float(scale)), options or TrackerOptions())
-        cost = tracker.initial_cost([seq.term()], seq.n_frames, seq.fps)
-        if cost < best[0]:
-            best = (cost, float(scale))
-    return scale_skeleton(model.skeleton, best[1])
+    n = max(3, min(seq.n_frames, round(seconds * seq.fps)))
+    part = replace(seq, keypoints=seq.keypoints[:n])
+    res = Tracker(model, model.skeleton, options or TrackerOptions()).track([part.term()], n, seq.fps)
+    toes = [CANONICAL_JOINTS.index(j) for j in ("l_toe", "r_toe")]
+    lowest = float(np.median(res.joints3d[:, toes, 1].min(axis=1)))
+    cy = float(seq.camera.center_world[1])
+    scale = (TOE_CLEARANCE_M - cy) / (lowest - cy) if abs(lowest - cy) > 1e-6 else 1.0
+    return scale_skeleton(model.skeleton, float(np.clip(scale, 0.7, 1.3)))
 
 
 def aggregate(results: list[SequenceResult]) -> dict:
