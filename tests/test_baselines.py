@@ -66,3 +66,15 @@ def test_particle_filters_run_seeded_and_follow_the_subject():
     np.testing.assert_array_equal(runs[0], runs[1])
     err = np.linalg.norm(runs[0] - truth, axis=-1).mean()
     assert err < 0.15  # metres: it follows the walker, less precisely than LM
+
+
+def test_tracking_from_3d_joint_points():
+    """The composable path with a non-projection term (e.g. triangulated joints)."""
+    from eigenmotion.tracking import Joint3DTerm
+
+    model, truth, _, _, _, _ = _scene(n=20)
+    noisy = truth + np.random.default_rng(2).normal(size=truth.shape) * 0.005
+    noisy[3, 5] = np.nan  # a missing joint
+    term = Joint3DTerm(noisy, np.arange(19))
+    res = Tracker(model, options=TrackerOptions(components=None)).track([term], len(truth), 30.0)
+    assert np.linalg.norm(res.joints3d - truth, axis=-1).mean() < 0.02
