@@ -2,8 +2,8 @@
 
     python benchmarks/measure_models.py [--json OUT]
 
-Walk: trained on subjects 02, 06, 07, 08; held out 10 and 35. Run: trained on 09; held out
-02 and 35. Walk+run: all walks and runs of the training subjects. Reconstruction error of a
+Walk: trained on subjects 02, 06, 07, 08; held out 10 and 35. Run: trained on 09 and the
+jogs of 35 (``cmu35WalkJog.mat``); held out 02. Walk+run: all walks and runs of the training subjects. Reconstruction error of a
 held-out cycle: project onto the first m eigen-motions and back; joint-angle error is the mean
 absolute difference of the D angles (degrees), position error the mean joint distance (mm)
 after forward kinematics on the subject's own skeleton with the true root.
@@ -56,14 +56,16 @@ def main() -> None:
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     walk_test = {"10", "35"}
-    run_test = {"02", "35"}
+    jogs35 = [("run", m) for a, m in data.subject35_walks_and_jogs() if a == "run"]
+    run_test = {"02"}
     setups = {
         "walk": ([t.path for t in data.select("walk") if t.subject not in walk_test], "walk",
                  [t for t in data.select("walk") if t.subject in walk_test]),
-        "run": ([t.path for t in data.select("run") if t.subject not in run_test], "run",
+        "run": ([t.path for t in data.select("run") if t.subject not in run_test | {"35"}] + jogs35, "run",
                 [t for t in data.select("run") if t.subject in run_test]),
         "walk+run": ([("walk", t.path) for t in data.select("walk") if t.subject not in walk_test]
-                     + [("run", t.path) for t in data.select("run") if t.subject not in run_test], "walk+run", []),
+                     + [("run", t.path) for t in data.select("run") if t.subject not in run_test | {"35"}] + jogs35,
+                     "walk+run", []),
     }  # fmt: skip
     report = {}
     for name, (sources, activity, test) in setups.items():

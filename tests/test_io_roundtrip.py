@@ -42,3 +42,28 @@ def test_writer_replaces_atomically(tmp_path, tiny_dir):
     em.write_bvh(m, target)
     assert em.load_motion(target).joint_names == m.joint_names
     assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_cmu_matrix_reader_equals_the_amc_every_fourth_frame():
+    from eigenmotion import data
+    from eigenmotion.io.cmu_mat import read_cmu_mat
+
+    motions = read_cmu_mat(data.root() / "cmu35WalkJog.mat", data.trial("35_01").path.parent / "35.asf.gz")
+    assert len(motions) == 31 and motions[0].source.endswith("#35_01") and motions[0].fps == 30.0
+    amc = em.load_motion(bundled("35_01")).positions()[::4]
+    mat = motions[0].positions()
+    n = min(len(amc), len(mat))
+    assert n > 80
+    assert np.abs(amc[:n] - mat[:n]).max() < 1e-9
+    labels = [a for a, _ in data.subject35_walks_and_jogs()]
+    assert labels.count("run") == 9 and labels.count("walk") == 22
+
+
+def test_cmu_matrix_bad_input(tmp_path, tiny_dir):
+    from eigenmotion import MotionFileError
+    from eigenmotion.io.cmu_mat import read_cmu_mat
+
+    p = tmp_path / "x.mat"
+    p.write_bytes(b"nothing")
+    with pytest.raises(MotionFileError, match="not a MATLAB file"):
+        read_cmu_mat(p, tiny_dir / "tiny.asf")

@@ -75,11 +75,13 @@ def _sources(items: list[str], activity: str) -> list:
     """PATH or LABEL=PATH; no paths: the bundled trials of the activity (or of each part of a+b)."""
     if not items:
         out: list = []
+        extra = data.subject35_walks_and_jogs()
         for part in activity.split("+"):
             trials = data.select(part)
-            if not trials:
+            more = [(lab, m) for lab, m in extra if lab == part]
+            if not trials and not more:
                 raise ValueError(f"no bundled trials of activity {part!r}; give PATHS")
-            out.extend((part, t.path) for t in trials)
+            out.extend([(part, t.path) for t in trials] + more)
         return out
     return [tuple(i.split("=", 1)) if "=" in i and not Path(i).exists() else i for i in items]
 

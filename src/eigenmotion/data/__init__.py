@@ -64,3 +64,15 @@ def select(activity: str | None = None, family: str | None = None, subjects=None
             continue
         out.append(t)
     return out
+
+
+def subject35_walks_and_jogs() -> list[tuple[str, object]]:
+    """CMU subject 35's walks and jogs at 30 fps (``cmu35WalkJog.mat``), as (activity, Motion).
+
+    Trials 17-26 are jogs (labelled ``run``), the others walks; 18 and 29 are not in the file.
+    """
+    from ..io.cmu_mat import CMU35_TRIALS, read_cmu_mat
+
+    motions = read_cmu_mat(root() / "cmu35WalkJog.mat", root() / "asf_amc" / "35" / "35.asf.gz")
+    jogs = set(range(17, 27))
+    return [("run" if n in jogs else "walk", m) for n, m in zip(CMU35_TRIALS, motions, strict=True)]

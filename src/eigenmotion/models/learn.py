@@ -38,10 +38,20 @@ def is_cyclic(activity: str) -> bool:
     return all(p in CYCLIC_ACTIVITIES for p in parts)
 
 
-def subject_of(path: Path) -> str:
-    """CMU naming: ``07_01.amc`` is subject 07; otherwise the file's folder name."""
-    stem = path.name.split(".")[0]
-    return stem.split("_")[0] if "_" in stem else path.parent.name
+def trial_name(item: Path | Motion) -> str:
+    """``07_01`` for ``07_01.amc``, or the part after ``#`` of a Motion's source (``file.mat#35_02``)."""
+    if isinstance(item, Motion):
+        src = item.source or "motion"
+        return src.split("#", 1)[1] if "#" in src else Path(src).name.split(".")[0]
+    return item.name.split(".")[0]
+
+
+def subject_of(item: Path | Motion) -> str:
+    """CMU naming: ``07_01`` is subject 07; otherwise the file's folder name."""
+    stem = trial_name(item)
+    if "_" in stem:
+        return stem.split("_")[0]
+    return Path(item.source or "").parent.name if isinstance(item, Motion) else item.parent.name
 
 
 @dataclass
@@ -102,9 +112,9 @@ class PreparedTrial:
     trimmed: int
 
 
-def prepare_trial(path: Path, native: bool = False) -> PreparedTrial:
-    """Load, drop an artificial first rest pose, and retarget (unless ``native``)."""
-    raw = load_motion(path)
+def prepare_trial(path: Path | Motion, native: bool = False) -> PreparedTrial:
+    """Load (or take), drop an artificial first rest pose, and retarget (unless ``native``)."""
+    raw = path if isinstance(path, Motion) else load_motion(path)
     motion = raw.without_leading_rest_frame()
     trimmed = len(raw) - len(motion)
     if native:
@@ -129,7 +139,7 @@ def _given_cuts(keys: list, trimmed: int, cyclic: bool, n_frames: int, where: st
 
 
 def learn(
-    sources: Sequence[str | Path | tuple[str, str | Path]],
+    sources: Sequence,
     activity: str,
     n_samples: int | None = None,
     variance: float = 0.9,
@@ -143,8 +153,9 @@ def learn(
 
     Parameters
     ----------
-    sources : paths, or (label, path) pairs
-        Trials (BVH / AMC) or folders of them. A label names the activity of its trials in a
+    sources : paths or Motions, or (label, path-or-Motion) pairs
+        Trials (BVH / AMC files, folders of them, or motions already loaded, e.g. by
+        :func:`eigenmotion.io.read_cmu_mat`). A label names the activity of its trials in a
         multi-activity model (``activity="walk+run"``); by default the label is ``activity``.
     activity : str
         ``walk``, ``run``, ``golf``, ``walk+run``... Cyclic unless told otherwise for unknown names.
@@ -172,16 +183,16 @@ def learn(
     if n < 4:
         raise ValueError(f"n_samples must be at least 4, got {n}")
     s = n - 1 if cyc else n
-    files: list[tuple[str, Path]] = []
+    files: list[tuple[str, Path | Motion]] = []
     for src in sources:
         label, item = src if isinstance(src, tuple) else (activity, src)
-        files.extend((label, f) for f in find_motion_files([item]))
+        files.extend([(label, item)] if isinstance(item, Motion) else [(label, f) for f in find_motion_files([item])])
     report = LearnReport()
-    prepared: list[tuple[str, Path, Motion, str, list[Cycle]]] = []
+    prepared: list[tuple[str, Path | Motion, Motion, str, list[Cycle]]] = []
     for i, (label, f) in enumerate(files):
+        trial = trial_name(f)
         if progress:
-            progress(i, len(files), f.name)
-        trial = f.name.split(".")[0]
+            progress(i, len(files), trial)
         try:
             prep = prepare_trial(f, native)
             if prep.retarget_mm is not None:
@@ -193,11 +204,12 @@ def learn(
                 cuts = detect_cycles(canon) if cyc else [detect_swing(canon)]
             if native and prepared and (canon.skeleton.names != prepared[0][2].skeleton.names
                                         or canon.skeleton.joint_axes != prepared[0][2].skeleton.joint_axes):  # fmt: skip
-                raise MotionFileError("native learning needs one skeleton layout; this trial's differs", f)
+                raise MotionFileError("native learning needs one skeleton layout; this trial's differs", trial)
         except (MotionFileError, CycleDetectionError) as exc:
             reason = str(exc)
-            report.skipped.append((str(f), reason))
-            warnings.warn(f"skipping {f}: {reason}", stacklevel=2)
+            where = str(f) if isinstance(f, Path) else (f.source or trial)
+            report.skipped.append((where, reason))
+            warnings.warn(f"skipping {where}: {reason}", stacklevel=2)
             continue
         prepared.append((label, f, canon, prep.family, cuts))
     if progress:
@@ -211,7 +223,7 @@ def learn(
         for c in cuts:
             angles, rv = normalise(canon, c, key_phases, s, cyc)
             report.segments.append(
-                Segment(f.name.split(".")[0], subject_of(f), family, label, c.keys, angles, rv,
+                Segment(trial_name(f), subject_of(f), family, label, c.keys, angles, rv,
                         (c.keys[-1] - c.keys[0]) / canon.fps)
             )  # fmt: skip
     if len(report.segments) < 2:
