@@ -39,7 +39,8 @@ def test_sample_is_seeded_and_playable(model_file, tmp_path):
 def test_report_writes_figures(model_file, tmp_path):
     assert main(["report", str(model_file), "-o", str(tmp_path / "fig")]) == 0
     names = {p.name for p in (tmp_path / "fig").glob("*.png")}
-    assert {"q_curve.png", "style_alpha12.png", "eigen_motions_legs.png", "samples_near_far.png"} <= names
+    assert {"q_curve.png", "style_alpha12.png", "eigen_motions_legs.png", "samples_near_far.png",
+            "samples_alpha_plane.png", "pose_pca_contrast.png"} <= names  # fmt: skip
 
 
 def test_evaluate_json_and_npz(model_file, tmp_path):

@@ -188,3 +188,9 @@ def test_truncated_model_equals_a_model_fitted_with_that_m():
         assert a.noise_variance_ == pytest.approx(b.noise_variance_)
     with pytest.raises(ValueError, match="between 1 and 14"):
         full.truncated(15)
+
+
+def test_a_skeleton_family_that_cannot_be_retargeted_is_reported(tiny_dir):
+    with pytest.warns(UserWarning, match="cannot be mapped onto the canonical body model"):
+        _, report = learn([tiny_dir / "tiny.bvh", data.trial("07_01").path, data.trial("07_02").path], "walk")
+    assert report.skipped[0][0].endswith("tiny.bvh")

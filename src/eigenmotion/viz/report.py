@@ -94,14 +94,43 @@ def _draw_skeleton(ax, pos, parents, offset_x, color):
             ax.plot([pos[p, 2] + offset_x, pos[j, 2] + offset_x], [pos[p, 1], pos[j, 1]], color=color, lw=1.5)
 
 
+def far_sample(model: MotionModel, seed: int = 0, far_sd: float = 2.5) -> np.ndarray:
+    """A style ``far_sd`` prior standard deviations from the origin, in a seeded random direction."""
+    direction = np.random.default_rng(seed).normal(size=model.n_components)
+    return direction / np.linalg.norm(direction) * far_sd * np.sqrt(model.pca.eigenvalues_[: model.n_components])
+
+
+def sample_plane(model: MotionModel, path: Path, seed: int = 0, far_sd: float = 2.5) -> Path:
+    """Fig. 6: training motions in (alpha_1, alpha_2), the prior's 1-sd ellipse, the origin sample
+    and the far sample drawn in :func:`skeleton_strip`."""
+    plt = _plt()
+    a = model.pca.training_alpha_
+    sd = np.sqrt(model.pca.eigenvalues_[:2])
+    far = far_sample(model, seed, far_sd)
+    fig, ax = plt.subplots(figsize=(5, 4))
+    ax.scatter(a[:, 0], a[:, 1] if a.shape[1] > 1 else 0 * a[:, 0], s=12, color="grey", label="training motions")
+    t = np.linspace(0, 2 * np.pi, 200)
+    ax.plot(sd[0] * np.cos(t), (sd[1] if len(sd) > 1 else 0) * np.sin(t), "--", color="C0", label="1 sd of the prior")
+    ax.scatter([0], [0], marker="*", s=120, color="C0", label="origin (most probable)")
+    ax.scatter(
+        [far[0]], [far[1] if len(far) > 1 else 0], marker="X", s=90, color="C3", label=f"far sample ({far_sd} sd)"
+    )
+    ax.set_xlabel("alpha_1")
+    ax.set_ylabel("alpha_2")
+    ax.set_title(f"{model.activity}: samples of the model")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def skeleton_strip(model: MotionModel, path: Path, seed: int = 0, far_sd: float = 2.5, poses: int = 8) -> Path:
     """Mean motion (origin, most probable) and a sample far from it (Figs. 6-7), side view."""
     plt = _plt()
     from ..kinematics import forward
 
-    rng = np.random.default_rng(seed)
-    direction = rng.normal(size=model.n_components)
-    far = direction / np.linalg.norm(direction) * far_sd * np.sqrt(model.pca.eigenvalues_[: model.n_components])
+    far = far_sample(model, seed, far_sd)
     fig, axes = plt.subplots(2, 1, figsize=(12, 4.5))
     mu = np.linspace(0, 1, poses, endpoint=not model.cyclic)
     for ax, (title, alpha) in zip(axes, [("alpha = 0 (mean motion)", np.zeros(model.n_components)),
@@ -152,6 +181,7 @@ def model_report(model: MotionModel, out: Path, extra: dict[str, MotionModel] | 
     if "l_hip.vx" in model.skeleton.dof_names:
         files.append(eigen_motions(model, out / "eigen_motions_legs.png"))
     files.append(skeleton_strip(model, out / "samples_near_far.png"))
+    files.append(sample_plane(model, out / "samples_alpha_plane.png"))
     if model.training_motions is not None:
         files.append(pose_pca_contrast(model, out / "pose_pca_contrast.png"))
     return files
