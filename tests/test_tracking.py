@@ -129,3 +129,24 @@ def test_mean_skeleton_scale_is_estimated_from_the_floor():
     est = scaled_skeleton(model, seq)
     est_ratio = np.ptp(est.rest_positions()[:, 1]) / np.ptp(model.skeleton.rest_positions()[:, 1])
     assert abs(est_ratio - true_ratio) < 0.05
+
+
+def test_divergence_detection_flags_bad_windows():
+    model = toy_model()
+    cam = Camera.look_at([6, 1, 0], [0, 1, 0], 600)
+    term = JointProjectionTerm(cam, np.full((5, 19, 2), 300.0), np.arange(19))
+    tr = Tracker(model, options=TrackerOptions(components=None))
+    m = tr.m
+    good = np.concatenate([np.zeros(m), [0.1, 0.12, 0.14], np.tile([0, 1, 0, 0, 0, 0], 3)])
+    frames = np.arange(3)
+    assert not tr._diverged(good, 10.0, [10.0] * 6, [term], frames)
+    behind = good.copy()
+    behind[m + 3 : m + 6] = [9.0, 1.0, 0.0]  # the root behind the camera at x = 6
+    assert tr._diverged(behind, 10.0, [10.0] * 6, [term], frames)
+    far_style = good.copy()
+    far_style[:m] = 100 * tr._sd_alpha
+    assert tr._diverged(far_style, 10.0, [10.0] * 6, [term], frames)
+    assert tr._diverged(good, 10_000.0, [10.0] * 6, [term], frames)  # cost jump
+    nan = good.copy()
+    nan[0] = np.nan
+    assert tr._diverged(nan, 10.0, [10.0] * 6, [term], frames)

@@ -387,6 +387,8 @@ class Tracker:
         return np.array(mu[:f]), np.array(g[:f])
 
     def _diverged(self, s: NDArray, per_frame: float, recent: list[float], terms, frames) -> bool:
+        """A window that went wrong: NaN, a style far outside the prior, a cost jump, or the
+        root behind a camera."""
         if not np.all(np.isfinite(s)):
             return True
         alpha = s[: self.m]
@@ -395,6 +397,13 @@ class Tracker:
             return True
         if len(recent) >= 5 and per_frame > self.opt.divergence_factor * (np.median(recent) + 1.0):
             return True
+        # an invalid pose: the body's root behind (or at) a camera that is meant to see it
+        f = len(frames)
+        roots = s[self.m + f :].reshape(f, 6)[:, :3]
+        for term in terms:
+            camera = getattr(term, "camera", None)
+            if camera is not None and np.any(camera.to_camera(roots)[:, 2] < 0.1):
+                return True
         return False
 
     def initial_cost(self, terms, n_frames: int, fps: float) -> float:
