@@ -9,6 +9,7 @@ import pytest
 
 from eigenmotion import load_motion
 from eigenmotion.cli import main
+from eigenmotion.io import write_camera
 from eigenmotion.models import MotionModel
 from tests.conftest import bundled
 
@@ -63,7 +64,7 @@ def test_track_from_coco_keypoints(model_file, tmp_path):
     from eigenmotion.retarget import CANONICAL_JOINTS
 
     seq = synthetic_sequence(bundled("07_01"), every=4)
-    seq.camera.save(tmp_path / "cam.json")
+    write_camera(tmp_path / "cam.json", seq.camera)
     uv = seq.camera.project(seq.truth)
     anns = []
     for t in range(seq.n_frames):

@@ -9,6 +9,7 @@ import pytest
 
 from eigenmotion import MotionFileError
 from eigenmotion.cameras import Camera
+from eigenmotion.io import read_camera, write_camera
 from eigenmotion.io.keypoints import LAYOUTS, read_keypoints
 from eigenmotion.retarget import CANONICAL_JOINTS
 
@@ -91,8 +92,8 @@ def test_wrong_image_size_is_detected(tmp_path):
 def test_camera_files_round_trip(tmp_path, suffix):
     cam = Camera.look_at([4, 1.2, 1], [0, 1, 0], 520, 800, 600)
     cam = Camera(cam.K, cam.R_cam_world, cam.t_cam_world, 800, 600, dist=[0.05, -0.01, 0.001, 0.0, 0.0], name="side")
-    cam.save(tmp_path / f"c{suffix}")
-    back = Camera.load(tmp_path / f"c{suffix}")
+    write_camera(tmp_path / f"c{suffix}", cam)
+    back = read_camera(tmp_path / f"c{suffix}")
     pts = np.array([[0.1, 1.0, 0.2], [0.0, 0.2, -0.3]])
     np.testing.assert_allclose(back.project(pts), cam.project(pts), atol=1e-9)
     assert (back.width, back.height) == (800, 600)
@@ -115,13 +116,13 @@ def test_bad_camera_files(tmp_path):
         '{"K": [[500, 0, 320], [0, 500, 240], [0, 0, 1]], "R": [[1, 0, 0], [0, 1, 0], [0, 0, -1]], "t": [0, 0, 1]}'
     )
     with pytest.raises(MotionFileError, match="impossible camera: R_cam_world must be a rotation"):
-        Camera.load(p)
+        read_camera(p)
     p.write_text(
         '{"K": [[-5, 0, 320], [0, 500, 240], [0, 0, 1]], "R": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "t": [0, 0, 1]}'
     )
     with pytest.raises(MotionFileError, match="focal lengths must be positive"):
-        Camera.load(p)
+        read_camera(p)
     y = tmp_path / "c.yml"
     y.write_text("%YAML:1.0\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 1, 2 ]\n")
     with pytest.raises(MotionFileError, match="camera_matrix needs 9 numbers"):
-        Camera.load(y)
+        read_camera(y)

@@ -1,4 +1,7 @@
-"""Pinhole cameras: intrinsics, extrinsics, projection and its Jacobian, JSON files.
+"""Pinhole cameras: intrinsics, extrinsics, distortion, projection and its Jacobian.
+
+Camera files are read and written by :mod:`eigenmotion.io.camera_files`
+(``read_camera`` / ``write_camera``).
 
 ``x_cam = R_cam_world @ x_world + t_cam_world``; pixel ``u = fx * x / z + cx``,
 ``v = fy * y / z + cy``. Image y grows downwards, so a Y-up world needs a camera whose y
@@ -8,12 +11,9 @@ axis points down (``look_at`` builds one).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
-
-from .errors import MotionFileError
 
 
 @dataclass(frozen=True)
@@ -140,22 +140,3 @@ class Camera:
         if self.dist is not None:
             d["dist"] = self.dist.tolist()
         return d
-
-    def save(self, path: str | Path) -> None:
-        """Write JSON (``.json``), OpenCV YAML (``.yml``/``.yaml``) or a one-camera TOML rig."""
-        from .io.camera_files import write_cameras
-
-        write_cameras(path, [self])
-
-    @classmethod
-    def load(cls, path: str | Path, name: str | None = None) -> Camera:
-        """Read a camera: eigenmotion / OpenCV JSON, OpenCV YAML, or a camera of a TOML rig."""
-        from .io.camera_files import read_cameras
-
-        cams = read_cameras(path)
-        if name is None:
-            return cams[0]
-        for c in cams:
-            if c.name == name:
-                return c
-        raise MotionFileError(f"no camera named {name!r} (cameras: {', '.join(c.name for c in cams)})", path)

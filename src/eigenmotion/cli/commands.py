@@ -13,7 +13,7 @@ import numpy as np
 from .. import data
 from ..cameras import Camera
 from ..evaluation import aggregate, evaluate_sequence
-from ..io import find_motion_files, load_motion, write_bvh
+from ..io import find_motion_files, load_motion, read_camera, write_bvh
 from ..models import MotionModel, learn
 from ..tracking import TrackerOptions
 
@@ -239,7 +239,7 @@ def _track(args) -> int:
     from ..tracking import JointProjectionTerm, Tracker
 
     model = MotionModel.load(args.model)
-    cam = Camera.load(args.camera)
+    cam = read_camera(args.camera)
     kp = read_keypoints(args.keypoints, args.layout, image_size=(cam.width, cam.height))
     kp.check_image(cam.width, cam.height, args.keypoints)
     if kp.missing_frames:

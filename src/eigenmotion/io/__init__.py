@@ -9,8 +9,23 @@ from ..motion import Motion
 from ..skeleton import Skeleton
 from .acclaim import find_asf, load_acclaim, read_amc, read_asf
 from .bvh import read_bvh, write_bvh
+from .camera_files import read_camera, read_cameras, write_camera, write_cameras
+from .cmu_mat import read_cmu_mat
 
-__all__ = ["MOTION_SUFFIXES", "find_asf", "load_motion", "read_amc", "read_asf", "read_bvh", "write_bvh"]
+__all__ = [
+    "MOTION_SUFFIXES",
+    "find_asf",
+    "load_motion",
+    "read_amc",
+    "read_asf",
+    "read_bvh",
+    "read_camera",
+    "read_cameras",
+    "read_cmu_mat",
+    "write_bvh",
+    "write_camera",
+    "write_cameras",
+]
 
 MOTION_SUFFIXES = (".bvh", ".amc", ".bvh.gz", ".amc.gz")
 

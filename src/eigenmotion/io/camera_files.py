@@ -176,3 +176,19 @@ def write_cameras(path: str | Path, cameras: list[Camera]) -> Path:
     tmp.write_text(text)
     tmp.replace(p)
     return p
+
+
+def read_camera(path: str | Path, name: str | None = None) -> Camera:
+    """One camera of a file: the first, or the one called ``name`` in a rig."""
+    cams = read_cameras(path)
+    if name is None:
+        return cams[0]
+    for c in cams:
+        if c.name == name:
+            return c
+    raise MotionFileError(f"no camera named {name!r} (cameras: {', '.join(c.name for c in cams)})", path)
+
+
+def write_camera(path: str | Path, camera: Camera) -> Path:
+    """Write one camera (JSON, OpenCV YAML or a one-camera TOML rig, by the suffix)."""
+    return write_cameras(path, [camera])
