@@ -308,28 +308,13 @@ class Tracker:
             res = levenberg_marquardt(fun, s0, lm_opt)
             per_frame = res.cost / f
             if self._diverged(res.x, per_frame, recent, terms, frames):
-                # restart from the last committed frame's motion, style reset towards the mean
                 reinit.append(t)
-                base_mu = out_mu[t - 1] + (out_mu[t - 1] - out_mu[t - 2] if t > 1 else 0.0) if t > 0 else mu_guess[t]
-                if self.model.cyclic:  # the expected cadence, not a possibly stalled history
-                    rate = self._cadence(fps)[0] * float(activity[t])
-                else:
-                    rate = out_mu[t - 1] - out_mu[t - 2] if t > 1 else self._rate(n_frames, fps)
-                mu_r = base_mu + rate * np.arange(f)
-                g_r = np.repeat(out_g[t - 1 : t] if t > 0 else g_guess[t : t + 1], f, axis=0)
-                s_r = np.concatenate([0.5 * alpha, mu_r, g_r.reshape(-1)])
-                res2 = levenberg_marquardt(fun, s_r, LMOptions(max_iterations=3 * o.iterations))
-                if res2.cost < res.cost:
-                    res = res2
-                    per_frame = res.cost / f
-                if self._diverged(res.x, per_frame, recent, terms, frames) and t - last_search >= fps * o.research_s:
-                    # still lost: search phase and heading afresh around the last root position
-                    last_search = t
-                    root = out_g[t - 1, :3] if t > 0 else None
-                    cost3, s3 = self._initial_search(terms, n_frames, fps, start=t, root_guess=root, fun=fun)
-                    if s3 is not None and cost3 < res.cost:
-                        res = levenberg_marquardt(fun, s3, lm_opt)
-                        per_frame = res.cost / f
+                res, searched = self._recover(
+                    t, f, fun, res, recent, terms, frames, alpha, out_mu, out_g, g_guess, mu_guess, activity,
+                    n_frames, fps, may_search=t - last_search >= fps * o.research_s,
+                )  # fmt: skip
+                last_search = t if searched else last_search
+                per_frame = res.cost / f
             s = res.x
             if not self.model.cyclic:
                 # projected step: the acyclic phase lives in [0, 1], where psi has a gradient
@@ -348,6 +333,33 @@ class Tracker:
         angles = self.model.pose(out_mu, out_alpha).pose
         joints = forward(self.skel, out_g[:, :3], out_g[:, 3:], angles)
         return TrackResult(out_alpha, out_mu, out_g, angles, joints, cost, iters, self.skel, fps, reinit)
+
+    def _recover(
+        self, t, f, fun, res, recent, terms, frames, alpha, out_mu, out_g, g_guess, mu_guess, activity,
+        n_frames, fps, may_search,
+    ):  # fmt: skip
+        """A diverged window: restart from the last committed frame (expected cadence, style
+        halved towards the mean); if still lost, search phase and heading afresh around the last
+        root position (at most every ``research_s``). Returns the best result and whether it searched."""
+        o = self.opt
+        mu_last = out_mu[t - 1] if t > 0 else mu_guess[t]
+        base_mu = mu_last + (out_mu[t - 1] - out_mu[t - 2] if t > 1 else 0.0)
+        if self.model.cyclic:  # the expected cadence, not a possibly stalled history
+            rate = self._cadence(fps)[0] * float(activity[t])
+        else:
+            rate = out_mu[t - 1] - out_mu[t - 2] if t > 1 else self._rate(n_frames, fps)
+        g_r = np.repeat(out_g[t - 1 : t] if t > 0 else g_guess[t : t + 1], f, axis=0)
+        s_r = np.concatenate([0.5 * alpha, base_mu + rate * np.arange(f), g_r.reshape(-1)])
+        res2 = levenberg_marquardt(fun, s_r, LMOptions(max_iterations=3 * o.iterations))
+        if res2.cost < res.cost:
+            res = res2
+        if not may_search or not self._diverged(res.x, res.cost / f, recent, terms, frames):
+            return res, False
+        root = out_g[t - 1, :3] if t > 0 else None
+        cost3, s3 = self._initial_search(terms, n_frames, fps, start=t, root_guess=root, fun=fun)
+        if s3 is not None and cost3 < res.cost:
+            res = levenberg_marquardt(fun, s3, LMOptions(max_iterations=o.iterations))
+        return res, True
 
     def limb_activity(self, terms, n_frames: int, fps: float) -> NDArray:
         """Per-frame leg activity in [0, 1] (see :func:`cues.limb_activity`)."""
