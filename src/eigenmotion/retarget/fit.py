@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..kinematics import forward_with_frames, forward_with_jacobian
+from ..kinematics import forward, forward_with_frames, forward_with_jacobian
 from ..motion import Motion
 from ..rotations import matrix_to_euler
 from ..skeleton import Skeleton
@@ -123,8 +123,6 @@ def fit_pose_batch(
         if with_jac:
             pos, jac = forward_with_jacobian(skel, x[:, :3], x[:, 3:6], x[:, 6:])
         else:
-            from ..kinematics import forward
-
             pos, jac = forward(skel, x[:, :3], x[:, 3:6], x[:, 6:]), None
         r_pos = ((pos - tgt) * np.sqrt(wj)).reshape(n_frames, -1)
         r_lim, jd = _limit_residuals(skel, x, limit_weight)

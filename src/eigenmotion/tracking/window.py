@@ -368,7 +368,7 @@ class Tracker:
     def _cadence(self, fps: float) -> tuple[float, float]:
         """Mean phase advance per frame of the training cycles and its spread (>= 20 %)."""
         d = self.model.durations
-        mean = float(np.mean(d)) if d is not None and len(d) else 1.0
+        mean = self.model.mean_duration()
         rel = float(np.std(d) / mean) if d is not None and len(d) > 1 else 0.0
         rate = 1.0 / (mean * fps)
         return rate, rate * max(rel, 0.2)
@@ -376,7 +376,7 @@ class Tracker:
     def _rate(self, n_frames: int, fps: float) -> float:
         """Initial phase advance per frame: the model's mean cycle duration, or the whole sequence."""
         if self.model.cyclic:
-            return 1.0 / (self.model.mean_duration() * fps)
+            return self._cadence(fps)[0]
         return 1.0 / max(n_frames - 1, 1)
 
     def _shift(self, s_prev: NDArray, f: int) -> tuple[NDArray, NDArray]:

@@ -21,6 +21,13 @@ def _plt():
     return plt
 
 
+def _save(plt, fig, path: Path, dpi: int = 110) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
 def q_curve(models: dict[str, MotionModel], path: Path, m_max: int = 10) -> Path:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(5, 3.5))
@@ -32,10 +39,7 @@ def q_curve(models: dict[str, MotionModel], path: Path, m_max: int = 10) -> Path
     ax.set_ylabel("Q(m)")
     ax.set_ylim(0, 1.02)
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def style_scatter(model: MotionModel, path: Path, dims: tuple[int, int] = (0, 1)) -> Path:
@@ -52,10 +56,7 @@ def style_scatter(model: MotionModel, path: Path, dims: tuple[int, int] = (0, 1)
     ax.set_ylabel(f"alpha_{dims[1] + 1}")
     ax.set_title(f"{model.activity}: training motions, one marker per subject")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def eigen_motions(model: MotionModel, path: Path, n: int = 5) -> Path:
@@ -82,10 +83,7 @@ def eigen_motions(model: MotionModel, path: Path, n: int = 5) -> Path:
         axes[row, 0].set_xlabel("phase mu")
         axes[row, 1].set_xlabel("phase mu")
     axes[0, 0].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def _draw_skeleton(ax, pos, parents, offset_x, color):
@@ -119,10 +117,7 @@ def sample_plane(model: MotionModel, path: Path, seed: int = 0, far_sd: float = 
     ax.set_ylabel("alpha_2")
     ax.set_title(f"{model.activity}: samples of the model")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def skeleton_strip(model: MotionModel, path: Path, seed: int = 0, far_sd: float = 2.5, poses: int = 8) -> Path:
@@ -142,10 +137,7 @@ def skeleton_strip(model: MotionModel, path: Path, seed: int = 0, far_sd: float 
         ax.set_aspect("equal")
         ax.set_title(title)
         ax.axis("off")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def pose_pca_contrast(model: MotionModel, path: Path) -> Path:
@@ -168,10 +160,7 @@ def pose_pca_contrast(model: MotionModel, path: Path) -> Path:
         ax.set_ylabel(f"pose PC {b + 1}")
     axes[0].legend(fontsize=7, title="subject")
     fig.suptitle("pose PCA of the same data: no separation by subject (compare the motion model's alpha)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def model_report(model: MotionModel, out: Path, extra: dict[str, MotionModel] | None = None) -> list[Path]:
@@ -221,10 +210,7 @@ def overlay_strip(camera, joints3d, keypoints, parents, path: Path, frames: int 
         image = plt.imread(images[t]) if images is not None and t < len(images) else None
         _draw_overlay(ax, camera, joints3d[t], None if keypoints is None else keypoints[t], parents, image)
         ax.set_title(f"frame {t}", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path, dpi=100)
 
 
 def overlay_frames(camera, joints3d, keypoints, parents, images, out: Path) -> list[Path]:
