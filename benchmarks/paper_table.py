@@ -6,7 +6,8 @@ Model: walks of CMU subjects 02, 06, 07, 08 (bundled). Training sequences: one w
 of those subjects; held-out sequences: subjects 35 and 10, never used for training (10_04
 starts with the subject standing for about a second, which no walking model describes).
 Rows: window f = 3 / 5, all joints / the paper's 9, observation-to-prior weight ratio
-0.1 / 1 / 10, and 2 px noise with 10 % of the joints dropped. ``--loso`` adds a
+0.1 / 1 / 10, and 2 px noise with 10 % of the joints dropped; each for the online
+sliding-window tracker alone and with the whole-sequence refinement after it. ``--loso`` adds a
 leave-one-subject-out pass over the six walking subjects (model from the other five).
 """
 
@@ -20,7 +21,7 @@ import warnings
 from eigenmotion import data
 from eigenmotion.evaluation import aggregate, evaluate_sequence
 from eigenmotion.models import learn
-from eigenmotion.tracking import TrackerOptions
+from eigenmotion.tracking import RefineOptions, TrackerOptions
 
 TRAIN = ["07_01", "02_01", "08_01", "06_01"]
 TEST = ["35_01", "10_04"]
@@ -48,20 +49,25 @@ def main() -> None:
         ("2 px noise, 10 % dropped", dict(window=3), "all", 2.0, 0.1),
     ]
     table = {}
-    print(f"{'':26s}| {'training: 2D px   3D mm  angle rad':36s}| {'held-out: 2D px   3D mm  angle rad':36s}| fps")
+    print(f"{'':34s}| {'training: 2D px   3D mm  angle rad':36s}| {'held-out: 2D px   3D mm  angle rad':36s}| fps")
     for name, opt, joints, noise, drop in rows:
-        entry = {}
-        fps = []
-        for group, trials in (("training", TRAIN), ("held_out", TEST)):
-            res = [evaluate_sequence(model, data.trial(t).path, TrackerOptions(**opt), joints=joints, noise_px=noise,
-                                     drop=drop, every=args.every)[0] for t in trials]  # fmt: skip
-            agg = aggregate(res)
-            entry[group] = agg
-            fps.append(agg["fps"])
-        table[name] = entry
-        tr, te = entry["training"], entry["held_out"]
-        print(f"{name:26s}| {tr['mean_2d_px']:13.2f} {tr['mean_3d_mm']:7.1f} {tr['mean_angle_rad']:10.3f}     "
-              f"| {te['mean_2d_px']:13.2f} {te['mean_3d_mm']:7.1f} {te['mean_angle_rad']:10.3f}     | {min(fps):.0f}")  # fmt: skip
+        for mode, refinement in (("online", None), ("refined", RefineOptions())):
+            entry = {}
+            fps = []
+            for group, trials in (("training", TRAIN), ("held_out", TEST)):
+                res = [evaluate_sequence(model, data.trial(t).path, TrackerOptions(**opt), joints=joints, noise_px=noise,
+                                         drop=drop, every=args.every, refinement=refinement)[0] for t in trials]  # fmt: skip
+                agg = aggregate(res)
+                entry[group] = agg
+                fps.append(agg["fps"])
+            table[f"{name} ({mode})"] = entry
+            tr, te = entry["training"], entry["held_out"]
+            label = f"{name} ({mode})"
+            print(f"{label:34s}| {tr['mean_2d_px']:13.2f} {tr['mean_3d_mm']:7.1f} {tr['mean_angle_rad']:10.3f}     "
+                  f"| {te['mean_2d_px']:13.2f} {te['mean_3d_mm']:7.1f} {te['mean_angle_rad']:10.3f}     | {min(fps):.0f}")  # fmt: skip
+            per_seq = " ".join(f"{r['path'].split('/')[-1].split('.')[0]} {r['mean_3d_mm']:.1f}"
+                               for g in ("training", "held_out") for r in entry[g]["sequences"])  # fmt: skip
+            print(f"{'':34s}  per sequence (mm): {per_seq}")
     if args.loso:
         # leave one walking subject out: a model from the other five subjects tracks its walk
         print("leave-one-subject-out (all joints, f=3):")
@@ -70,13 +76,15 @@ def main() -> None:
         for subject in subjects:
             fold, _ = learn([t.path for t in data.select("walk") if t.subject != subject], "walk")
             trial = data.select("walk", subjects={subject})[0]
+            online, _ = evaluate_sequence(fold, trial.path, TrackerOptions(), every=args.every, refinement=None)
             res, _ = evaluate_sequence(fold, trial.path, TrackerOptions(), every=args.every)
-            loso[trial.name] = res.summary()
-            print(
-                f"  {trial.name}: 2D {res.mean_2d_px:.2f} px, 3D {res.mean_3d_mm:.1f} mm, {res.mean_angle_rad:.3f} rad"
-            )
+            loso[trial.name] = {"online": online.summary(), "refined": res.summary()}
+            print(f"  {trial.name}: online 3D {online.mean_3d_mm:.1f} mm; refined 2D {res.mean_2d_px:.2f} px, "
+                  f"3D {res.mean_3d_mm:.1f} mm, {res.mean_angle_rad:.3f} rad")  # fmt: skip
         table["leave_one_subject_out"] = loso
-        print(f"  mean 3D {sum(r['mean_3d_mm'] for r in loso.values()) / len(loso):.1f} mm over {len(loso)} subjects")
+        for mode in ("online", "refined"):
+            mean = sum(r[mode]["mean_3d_mm"] for r in loso.values()) / len(loso)
+            print(f"  mean 3D ({mode}) {mean:.1f} mm over {len(loso)} subjects")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(table, fh, indent=2)

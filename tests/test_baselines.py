@@ -8,7 +8,7 @@ from eigenmotion.baselines import ParticleOptions, track_no_prior, track_particl
 from eigenmotion.cameras import Camera
 from eigenmotion.kinematics import forward
 from eigenmotion.tracking import JointProjectionTerm, Tracker, TrackerOptions
-from eigenmotion.tracking.global_fit import fit_global
+from eigenmotion.tracking.refine import fit_global
 from tests.test_tracking import toy_model
 
 

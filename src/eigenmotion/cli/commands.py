@@ -15,7 +15,7 @@ from ..cameras import Camera
 from ..evaluation import aggregate, evaluate_sequence
 from ..io import find_motion_files, load_motion, read_camera, write_bvh
 from ..models import MotionModel, learn
-from ..tracking import TrackerOptions
+from ..tracking import RefineOptions, TrackerOptions, refine
 
 
 def motion_summary(path: Path) -> dict:
@@ -191,6 +191,7 @@ def _evaluate(args) -> int:
         seq, _ = evaluate_sequence(
             model, f, _tracker_options(args), joints=args.joints, noise_px=args.noise_px, drop=args.drop,
             seed=args.seed, view=args.view, skeleton=args.skeleton, every=args.every, global_style=args.global_style,
+            refinement=_refinement(args),
         )  # fmt: skip
         results.append(seq)
         print(f"{f.name}: {seq.frames} frames, 2D {seq.mean_2d_px:.2f} px, 3D {seq.mean_3d_mm:.1f} mm, "
@@ -208,7 +209,15 @@ def _evaluate(args) -> int:
     return 0
 
 
+def _refinement(args) -> RefineOptions | None:
+    return None if args.online else RefineOptions(residual_sd=None if args.on_model else RefineOptions().residual_sd)
+
+
 def _add_tracking_options(p) -> None:
+    p.add_argument("--online", action="store_true",
+                   help="the sliding-window tracker alone, without the whole-sequence refinement")  # fmt: skip
+    p.add_argument("--on-model", action="store_true",
+                   help="refine without joint-angle residuals: every pose stays on the motion model")  # fmt: skip
     p.add_argument("--window", type=int, default=3, help="frames per sliding window f")
     p.add_argument("--weights", type=float, default=1.0, help="observation / smoothness weight ratio")
     p.add_argument("--components", type=int, default=TrackerOptions().components,
@@ -251,6 +260,8 @@ def _track(args) -> int:
     term = JointProjectionTerm(cam, kp.points, kp.joints, kp.confidence, huber_px=args.robust)
     tracker = Tracker(model, skel, _tracker_options(args))
     result = tracker.track([term], len(kp.points), args.fps, progress=_progress("tracking"))
+    if (refinement := _refinement(args)) is not None:
+        result = refine(tracker, [term], result, refinement)
     out = Path(args.output)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_bvh(result.motion(), out.with_suffix(".bvh"))
@@ -405,11 +416,13 @@ def _demo(args) -> int:
     print(f"walk model: {len(rep.segments)} cycles of subjects {sorted({g.subject for g in rep.segments})}, "
           f"m={model.n_components}, Q(m)={model.pca.q(model.n_components):.3f}, learned in {rep.seconds:.1f} s")  # fmt: skip
     test = data.trial(args.trial)
+    online, _ = evaluate_sequence(model, test.path, TrackerOptions(window=3), every=args.every, refinement=None)
     seq, result = evaluate_sequence(model, test.path, TrackerOptions(window=3), every=args.every)
     print(f"tracked held-out walk {test.name} (subject {test.subject}) from its 2D joint projections "
-          f"at {seq.fps:g} fps (every {args.every}. mocap frame):")  # fmt: skip
-    print(f"  {seq.frames} frames: 2D {seq.mean_2d_px:.2f} px, 3D {seq.mean_3d_mm:.1f} mm, "
-          f"joint angle {seq.mean_angle_rad:.3f} rad; {seq.frames / seq.seconds:.0f} frames/s")  # fmt: skip
+          f"at {seq.fps:g} fps (every {args.every}. mocap frame), {seq.frames} frames:")  # fmt: skip
+    for label, r in (("sliding window (online)", online), ("+ whole-sequence refinement", seq)):
+        print(f"  {label:28s} 2D {r.mean_2d_px:.2f} px, 3D {r.mean_3d_mm:.1f} mm, "
+              f"joint angle {r.mean_angle_rad:.3f} rad; {r.frames / r.seconds:.0f} frames/s")  # fmt: skip
     write_bvh(result.motion(), out / f"{test.name}_tracked.bvh")
     cam = eval_camera(seq)
     overlay_strip(cam, result.joints3d, cam.project(seq.arrays["joints3d_true"]), result.skeleton.parents,

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..baselines import ParticleOptions, track_no_prior, track_particles
 from ..models import MotionModel
-from ..tracking import Tracker, TrackerOptions
+from ..tracking import RefineOptions, Tracker, TrackerOptions, refine
 from .protocol import SequenceResult, aggregate, score, synthetic_sequence
 
 
@@ -21,10 +21,13 @@ def run_bench(
 ) -> dict:  # fmt: skip
     """Frames/s and 3D error of each method. All methods start from the same automatic
     initialisation (phase, heading and root of the LM tracker's start search), whose time
-    is counted for every method."""
+    is counted for every method. ``lm`` is the online sliding-window tracker (the paper's
+    method); ``lm_refined`` adds the whole-sequence refinement, its time included."""
     condensation = condensation or ParticleOptions(particles=2000, layers=1)
     annealed = annealed or ParticleOptions(particles=500, layers=5)
-    per_method: dict[str, list[SequenceResult]] = {"lm": [], "no_prior": [], "condensation": [], "annealed_pf": []}
+    per_method: dict[str, list[SequenceResult]] = {
+        "lm": [], "lm_refined": [], "no_prior": [], "condensation": [], "annealed_pf": []
+    }  # fmt: skip
     rng = np.random.default_rng(seed)
     track_only = [0.0, 0]
     for path in paths:
@@ -39,7 +42,11 @@ def run_bench(
         res = tracker.track([term], seq.n_frames, seq.fps, mu0=mu0, g0=g0)
         track_only[0] += time.perf_counter() - started
         track_only[1] += seq.n_frames
-        per_method["lm"].append(score(seq, res, time.perf_counter() - started + init_s))
+        lm_s = time.perf_counter() - started + init_s
+        per_method["lm"].append(score(seq, res, lm_s))
+        started = time.perf_counter()
+        res = refine(tracker, [term], res, RefineOptions())
+        per_method["lm_refined"].append(score(seq, res, time.perf_counter() - started + lm_s))
         x0 = np.concatenate([g0[0], model.pose(mu0[:1], np.zeros(model.n_components)).pose[0]])
         started = time.perf_counter()
         res = track_no_prior(skel, [term], x0, seq.n_frames, seq.fps)

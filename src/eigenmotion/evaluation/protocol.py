@@ -25,8 +25,9 @@ from ..motion import Motion
 from ..retarget import CANONICAL_JOINTS, FAMILY_MAPS, retarget, source_points
 from ..skeleton import Skeleton
 from ..tracking import JointProjectionTerm, Tracker, TrackerOptions, TrackResult
-from ..tracking.global_fit import fit_global
+from ..tracking.refine import RefineOptions, fit_global, refine
 
+REFINEMENT = RefineOptions()  # evaluate's default: the whole-sequence refinement after the window
 PAPER9 = ("l_ankle", "r_ankle", "l_knee", "r_knee", "chest", "head", "l_shoulder", "l_elbow", "l_wrist")
 VIEWS = {"side": 90.0, "front": 0.0, "diagonal": 45.0, "back": 180.0}
 
@@ -177,11 +178,14 @@ def evaluate_sequence(
     skeleton: str = "own",
     every: int = 1,
     global_style: bool = False,
+    refinement: RefineOptions | None = REFINEMENT,
 ) -> tuple[SequenceResult, TrackResult]:
     """Track one mocap sequence from its virtual 2D projections and measure the errors.
 
     ``skeleton="own"`` tracks with the sequence's own bone lengths; ``"model"`` with the
-    model's mean skeleton scaled to the subject's height (an estimated scale).
+    model's mean skeleton scaled to the subject's height (an estimated scale). After the
+    sliding window, the whole sequence is refined (:func:`refine`) unless ``refinement`` is
+    None (the online tracker alone); ``global_style`` refines with one style instead.
     """
     seq = synthetic_sequence(path, joints, noise_px, drop, seed, view, every)
     if skeleton == "own":
@@ -195,6 +199,8 @@ def evaluate_sequence(
     result = tracker.track([seq.term()], seq.n_frames, seq.fps)
     if global_style:
         result = fit_global(tracker, [seq.term()], result)
+    elif refinement is not None:
+        result = refine(tracker, [seq.term()], result, refinement)
     return score(seq, result, time.perf_counter() - started), result
 
 

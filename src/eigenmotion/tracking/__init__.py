@@ -1,6 +1,8 @@
-"""Tracking: observation terms, priors, the LM solver and the sliding-window tracker."""
+"""Tracking: observation terms, priors, the LM solver, the sliding-window tracker and the
+whole-sequence refinement."""
 
 from .lm import LMOptions, LMResult, levenberg_marquardt
+from .refine import RefineOptions, fit_global, refine
 from .terms import Joint3DTerm, JointProjectionTerm
 from .window import Tracker, TrackerOptions, TrackResult
 
@@ -9,8 +11,11 @@ __all__ = [
     "JointProjectionTerm",
     "LMOptions",
     "LMResult",
+    "RefineOptions",
     "TrackResult",
     "Tracker",
     "TrackerOptions",
+    "fit_global",
     "levenberg_marquardt",
+    "refine",
 ]

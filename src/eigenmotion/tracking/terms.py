@@ -77,6 +77,10 @@ class JointProjectionTerm:
         j = (duv @ jac[:, self.joints]) * sw[..., None]  # (f, K, 2, P)
         return r, j.reshape(len(frames), -1, jac.shape[-1])
 
+    def observed(self, frames: NDArray) -> NDArray:
+        """(f, n) mask of the residuals that carry an observation (not missing, weight > 0)."""
+        return np.repeat(self._sqrt_w[frames] > 0, 2, axis=1)
+
     def depth_ok(self, frames: NDArray, pos: NDArray) -> bool:
         return bool(np.all(self.camera.to_camera(pos[:, self.joints])[..., 2] > 0.05))
 
@@ -105,6 +109,9 @@ class Joint3DTerm:
             return r, None
         j = jac[:, self.joints] * sw[..., None]
         return r, j.reshape(len(frames), -1, jac.shape[-1])
+
+    def observed(self, frames: NDArray) -> NDArray:
+        return np.repeat(self._valid[frames], 3, axis=1)
 
     def depth_ok(self, frames: NDArray, pos: NDArray) -> bool:
         return True

@@ -289,6 +289,7 @@ class Tracker:
         lm_opt = LMOptions(max_iterations=o.iterations)
         recent: list[float] = []
         last_search = -(10**9)
+        hist_from = 0  # first frame of the committed history the priors may lean on
         for t in range(n_frames):
             f = min(f_max, n_frames - t)
             frames = np.arange(t, t + f)
@@ -302,18 +303,21 @@ class Tracker:
                     # so that a clamped, stationary phase before the swing can start moving
                     mu[-1] = mu[-2] + (mu_guess[t + f - 1] - mu_guess[t + f - 2]) if f > 1 else mu[-1]
             s0 = np.concatenate([alpha, mu, g.reshape(-1)])
-            hist = slice(max(0, t - 2), t)
+            hist = slice(max(hist_from, t - 2), t)
             pa, pb = self._priors(f, out_mu[hist], out_g[hist], alpha_hat, fps, activity[frames])
             fun = self._window_fun(terms, frames, pa, pb)
             res = levenberg_marquardt(fun, s0, lm_opt)
             per_frame = res.cost / f
-            if self._diverged(res.x, per_frame, recent, terms, frames):
+            stalled = self._stalled(out_mu[hist_from:t], activity[hist_from:t], fps)
+            if stalled or self._diverged(res.x, per_frame, recent, terms, frames):
                 reinit.append(t)
-                res, searched = self._recover(
+                res, searched, fresh = self._recover(
                     t, f, fun, res, recent, terms, frames, alpha, out_mu, out_g, g_guess, mu_guess, activity,
-                    n_frames, fps, may_search=t - last_search >= fps * o.research_s,
+                    n_frames, fps, may_search=t - last_search >= fps * o.research_s, stalled=stalled,
                 )  # fmt: skip
                 last_search = t if searched else last_search
+                if fresh:  # a fresh start: the committed history no longer constrains the priors
+                    hist_from, recent = t, []
                 per_frame = res.cost / f
             s = res.x
             if not self.model.cyclic:
@@ -336,11 +340,13 @@ class Tracker:
 
     def _recover(
         self, t, f, fun, res, recent, terms, frames, alpha, out_mu, out_g, g_guess, mu_guess, activity,
-        n_frames, fps, may_search,
+        n_frames, fps, may_search, stalled=False,
     ):  # fmt: skip
         """A diverged window: restart from the last committed frame (expected cadence, style
-        halved towards the mean); if still lost, search phase and heading afresh around the last
-        root position (at most every ``research_s``). Returns the best result and whether it searched."""
+        halved towards the mean); if still lost (or the phase has stalled), search phase and
+        heading afresh around the last root position (at most every ``research_s``), on priors
+        without the committed history, which is what went wrong. Returns the best result,
+        whether it searched, and whether the search won (a fresh start)."""
         o = self.opt
         mu_last = out_mu[t - 1] if t > 0 else mu_guess[t]
         base_mu = mu_last + (out_mu[t - 1] - out_mu[t - 2] if t > 1 else 0.0)
@@ -353,13 +359,20 @@ class Tracker:
         res2 = levenberg_marquardt(fun, s_r, LMOptions(max_iterations=3 * o.iterations))
         if res2.cost < res.cost:
             res = res2
-        if not may_search or not self._diverged(res.x, res.cost / f, recent, terms, frames):
-            return res, False
+        if not may_search or not (stalled or self._diverged(res.x, res.cost / f, recent, terms, frames)):
+            return res, False, False
         root = out_g[t - 1, :3] if t > 0 else None
-        cost3, s3 = self._initial_search(terms, n_frames, fps, start=t, root_guess=root, fun=fun)
-        if s3 is not None and cost3 < res.cost:
-            res = levenberg_marquardt(fun, s3, LMOptions(max_iterations=o.iterations))
-        return res, True
+        pa, pb = self._priors(f, np.zeros(0), np.zeros((0, 6)), None, fps, activity[frames])
+        fresh_fun = self._window_fun(terms, frames, pa, pb)
+        _, s3 = self._initial_search(terms, n_frames, fps, start=t, root_guess=root)
+        if s3 is None:
+            return res, True, False
+        res3 = levenberg_marquardt(fresh_fun, s3, LMOptions(max_iterations=o.iterations))
+        # compare both on the history-free energy: the history is what is in doubt
+        r_old, _ = fresh_fun(res.x, False)
+        if res3.cost < float(r_old @ r_old):
+            return res3, True, True
+        return res, True, False
 
     def limb_activity(self, terms, n_frames: int, fps: float) -> NDArray:
         """Per-frame leg activity in [0, 1] (see :func:`cues.limb_activity`)."""
@@ -397,6 +410,18 @@ class Tracker:
                 mu.append(mu_p[-1])
                 g.append(g_p[-1])
         return np.array(mu[:f]), np.array(g[:f])
+
+    def _stalled(self, mu_hist: NDArray, activity: NDArray, fps: float, seconds: float = 0.5) -> bool:
+        """Cyclic models: the legs have moved in the images for ``seconds`` while the phase stood
+        (advanced less than a quarter of what the cadence expects) — a stuck state in which the
+        style mimics the steps."""
+        if not self.model.cyclic:
+            return False
+        n = round(seconds * fps)
+        if len(mu_hist) < n + 1:
+            return False
+        expected = self._cadence(fps)[0] * float(np.sum(activity[-n:]))
+        return expected > 0.2 and (mu_hist[-1] - mu_hist[-n - 1]) < 0.25 * expected
 
     def _diverged(self, s: NDArray, per_frame: float, recent: list[float], terms, frames) -> bool:
         """A window that went wrong: NaN, a style far outside the prior, a cost jump, or the

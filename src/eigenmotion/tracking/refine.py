@@ -1,0 +1,227 @@
+"""Whole-sequence refinement: one sparse LM over every frame of a tracked sequence.
+
+The sliding window (section 4) is causal: frame t is committed seeing only frames up to
+t + f - 1. Once a sequence has been tracked, the same energy can be minimised over all
+frames at once, so that every frame is informed by its past and its future. The unknowns
+are, per frame, the style alpha_t (a random walk; or one style for the whole sequence, the
+global mode of section 6.3), the phase mu_t, the root pose g_t and, optionally, a small
+joint-angle residual delta_t about the model's pose:
+
+    theta_t = psi(mu_t, alpha_t) + delta_t,   delta_t ~ N(0, residual_sd^2).
+
+The residual lets the pose leave the model's subspace by about as much as a held-out
+person's poses do (the walk model's held-out reconstruction error is ~3.3 degrees per joint
+angle), so that the motion model acts as a prior rather than a hard constraint. Because a
+residual can also fit observation noise, each term's weight is re-estimated from the
+sliding window's fit: an observation term whose whitened residuals have RMS s is
+down-weighted by 1 / max(s, noise_floor)^2 (the maximum-likelihood noise level).
+
+Every prior couples a frame with at most its two predecessors, so the Jacobian is sparse;
+its pattern is built once and only its values change between iterations.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from ..kinematics import forward, forward_with_jacobian
+from .lm import LMOptions, levenberg_marquardt
+from .window import Tracker, TrackResult
+
+
+@dataclass(frozen=True)
+class RefineOptions:
+    """Settings of the whole-sequence refinement.
+
+    ``residual_sd`` (rad) is the prior spread of the per-frame joint-angle residual (None: the
+    pose stays on the model); ``global_style`` uses one style for all frames (then the residual
+    defaults off in :func:`fit_global`). ``sigma_root_accel`` (m/s^2) replaces the window's
+    loose root prior: with the future in view, a walking pelvis's real accelerations (a few
+    m/s^2) can be asked for without lag. ``style_prior`` and ``sigma_alpha_rate`` play the
+    roles they have in :class:`TrackerOptions`, per frame. ``estimate_noise`` re-weights each
+    observation term from the sliding window's residuals, never below ``noise_floor``.
+    The values were chosen on the training walks (02_01, 06_01, 07_01, 08_01) only.
+    """
+
+    iterations: int = 30
+    residual_sd: float | None = 0.05
+    global_style: bool = False
+    sigma_root_accel: float = 5.0
+    style_prior: float = 0.3
+    sigma_alpha_rate: float = 1.5
+    estimate_noise: bool = True
+    noise_floor: float = 0.3
+
+
+def _difference_rows(n: int, width: int, offset: int, weight: NDArray, order: int):
+    """COO entries of the rows w_c * (finite difference of ``order``) of x_j[c], j = order..n-1."""
+    coeffs = {1: (1.0, -1.0), 2: (1.0, -2.0, 1.0)}[order]
+    j = np.arange(order, n)
+    c = np.arange(width)
+    row = ((j - order)[:, None] * width + c).reshape(-1)
+    rows, cols, vals = [], [], []
+    for k, a in enumerate(coeffs):
+        rows.append(row)
+        cols.append((offset + (j - k)[:, None] * width + c).reshape(-1))
+        vals.append(np.tile(a * weight, len(j)))
+    return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals), len(j) * width
+
+
+def noise_scales(terms: Sequence, frames: NDArray, pos: NDArray, floor: float) -> list[float]:
+    """Per term, 1 / max(RMS of its whitened residuals at ``pos``, floor): the factor that
+    makes its residuals unit-variance. Residuals without an observation (a term's
+    ``observed`` mask, when it has one) are left out of the RMS."""
+    scales = []
+    for term in terms:
+        r, _ = term.residuals(frames, pos, None)
+        mask = term.observed(frames) if hasattr(term, "observed") else np.ones(r.shape, bool)
+        r = r[mask & np.isfinite(r)]
+        rms = float(np.sqrt(np.mean(r**2))) if r.size else 1.0
+        scales.append(1.0 / max(rms, floor))
+    return scales
+
+
+@dataclass
+class SequenceEnergy:
+    """The whole-sequence energy: ``fun(s, with_jac)`` -> (r, sparse J), its start ``s0``, and
+    ``unpack(s)`` -> (alpha (T, m), mu, g, PoseEval, angles)."""
+
+    fun: Callable[[NDArray, bool], tuple[NDArray, sp.csr_matrix | None]]
+    s0: NDArray
+    unpack: Callable
+    mu_slice: slice
+
+
+def sequence_energy(tracker: Tracker, terms: Sequence, start: TrackResult, options: RefineOptions) -> SequenceEnergy:
+    """Assemble the energy :func:`refine` minimises, starting from a tracked sequence."""
+    o, to = options, tracker.opt
+    m, n, d = tracker.m, len(start.mu), tracker.skel.n_dofs
+    fps = start.fps
+    n_alpha = m if o.global_style else n * m
+    use_delta = o.residual_sd is not None
+    o_mu = n_alpha
+    o_g = o_mu + n
+    o_d = o_g + 6 * n
+    n_state = o_d + (n * d if use_delta else 0)
+    frames = np.arange(n)
+
+    # ---- linear priors: A s - b, assembled once
+    w_mu, w_g, _ = tracker.frame_weights(fps)
+    w_g = w_g.copy()
+    w_g[:3] = fps**2 / o.sigma_root_accel
+    entries = [_difference_rows(n, 1, o_mu, np.array([w_mu]), 2), _difference_rows(n, 6, o_g, w_g, 2)]
+    rhs = [np.zeros(entries[0][3]), np.zeros(entries[1][3])]
+    sd_alpha = np.sqrt(o.style_prior) / tracker._sd_alpha
+    if o.global_style:
+        entries.append((np.arange(m), np.arange(m), sd_alpha, m))
+    else:
+        w_rate = np.full(m, np.sqrt(fps) / o.sigma_alpha_rate)
+        entries.append(_difference_rows(n, m, 0, w_rate, 1))
+        entries.append((np.arange(n * m), np.arange(n * m), np.tile(sd_alpha, n), n * m))
+    rhs += [np.zeros(e[3]) for e in entries[2:]]
+    if tracker.model.cyclic and to.cadence_prior > 0:
+        rate, sd_rate = tracker._cadence(fps)
+        w = np.sqrt(to.cadence_prior) / sd_rate
+        entries.append(_difference_rows(n, 1, o_mu, np.array([w]), 1))
+        rhs.append(w * rate * tracker.limb_activity(terms, n, fps)[1:])
+    if use_delta:
+        assert o.residual_sd is not None
+        entries.append((np.arange(n * d), o_d + np.arange(n * d), np.full(n * d, 1.0 / o.residual_sd), n * d))
+        rhs.append(np.zeros(n * d))
+    rows, cols, vals, offset = [], [], [], 0
+    for r_, c_, v_, count in entries:
+        rows.append(r_ + offset)
+        cols.append(c_)
+        vals.append(v_)
+        offset += count
+    prior = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(offset, n_state))
+    prior_b = np.concatenate(rhs)
+
+    start_pos = forward(tracker.skel, start.g[:, :3], start.g[:, 3:], start.angles)
+    scales = noise_scales(terms, frames, start_pos, o.noise_floor) if o.estimate_noise else [1.0] * len(terms)
+    ratio = np.sqrt(to.obs_weight_ratio)
+
+    def unpack(s: NDArray):
+        alpha = np.tile(s[:m], (n, 1)) if o.global_style else s[:n_alpha].reshape(n, m)
+        mu, g = s[o_mu:o_g], s[o_g:o_d].reshape(n, 6)
+        pe = tracker.model.pose(mu, alpha)
+        angles = pe.pose + s[o_d:].reshape(n, d) if use_delta else pe.pose
+        return alpha, mu, g, pe, angles
+
+    patterns: dict[int, tuple[NDArray, NDArray]] = {}
+
+    def pattern(n_r: int) -> tuple[NDArray, NDArray]:
+        """Row and column indices of a term's Jacobian entries (fixed for the whole solve)."""
+        if n_r not in patterns:
+            row = np.arange(n * n_r)
+            fr = np.repeat(frames, n_r)
+            a_cols = np.tile(np.arange(m), n * n_r) if o.global_style else (m * fr[:, None] + np.arange(m)).reshape(-1)
+            r_parts = [np.repeat(row, m), row, np.repeat(row, 6)]
+            c_parts = [a_cols, o_mu + fr, (o_g + 6 * fr[:, None] + np.arange(6)).reshape(-1)]
+            if use_delta:
+                r_parts.append(np.repeat(row, d))
+                c_parts.append((o_d + d * fr[:, None] + np.arange(d)).reshape(-1))
+            patterns[n_r] = (np.concatenate(r_parts), np.concatenate(c_parts))
+        return patterns[n_r]
+
+    def residuals(s: NDArray, with_jac: bool):
+        _, _, g, pe, angles = unpack(s)
+        if with_jac:
+            pos, jac = forward_with_jacobian(tracker.skel, g[:, :3], g[:, 3:], angles)
+        else:
+            pos, jac = forward(tracker.skel, g[:, :3], g[:, 3:], angles), None
+        res = [prior @ s - prior_b]
+        blocks = [prior]
+        for term, scale in zip(terms, scales, strict=True):
+            r, jp = term.residuals(frames, pos, jac)
+            c = ratio * scale
+            res.append(c * r.reshape(-1))
+            if with_jac:
+                jt = jp[..., 6:]  # (n, n_r, D)
+                parts = [(jt @ pe.d_alpha).reshape(-1), np.einsum("fnd,fd->fn", jt, pe.d_mu).reshape(-1),
+                         jp[..., :6].reshape(-1)]  # fmt: skip
+                if use_delta:
+                    parts.append(jt.reshape(-1))
+                ri, ci = pattern(r.shape[1])
+                blocks.append(sp.csr_matrix((c * np.concatenate(parts), (ri, ci)), shape=(r.size, n_state)))
+        return np.concatenate(res), (sp.vstack(blocks, format="csr") if with_jac else None)
+
+    alpha0 = start.alpha.mean(0) if o.global_style else start.alpha.reshape(-1)
+    s0 = np.concatenate([alpha0, start.mu, start.g.reshape(-1)] + ([np.zeros(n * d)] if use_delta else []))
+    return SequenceEnergy(residuals, s0, unpack, slice(o_mu, o_g))
+
+
+def refine(
+    tracker: Tracker, terms: Sequence, start: TrackResult, options: RefineOptions = RefineOptions()
+) -> TrackResult:
+    """Refine a tracked sequence over all its frames at once (see the module notes).
+
+    Returns a new :class:`TrackResult` (``angles`` include the residual); ``start`` is returned
+    unchanged when the refinement fails to produce a finite solution.
+    """
+    n = len(start.mu)
+    energy = sequence_energy(tracker, terms, start, options)
+    sol = levenberg_marquardt(energy.fun, energy.s0, LMOptions(max_iterations=options.iterations))
+    if not np.all(np.isfinite(sol.x)):
+        return start
+    s = sol.x
+    if not tracker.model.cyclic:  # the acyclic phase lives in [0, 1]
+        s[energy.mu_slice] = np.clip(s[energy.mu_slice], 0.0, 1.0)
+    alpha, mu, g, _, angles = energy.unpack(s)
+    joints = forward(tracker.skel, g[:, :3], g[:, 3:], angles)
+    return replace(start, alpha=alpha, mu=mu, g=g, angles=angles, joints3d=joints, cost=np.full(n, sol.cost / n))
+
+
+def fit_global(tracker: Tracker, terms: Sequence, start: TrackResult, iterations: int = 15) -> TrackResult:
+    """One style for the whole sequence, the pose on the model (section 6.3), with the window's
+    own priors and weights: :func:`refine` in its global mode."""
+    opt = RefineOptions(
+        iterations=iterations, residual_sd=None, global_style=True, estimate_noise=False,
+        sigma_root_accel=tracker.opt.sigma_root_accel, style_prior=tracker.opt.style_prior,
+    )  # fmt: skip
+    return refine(tracker, terms, start, opt)

@@ -1,0 +1,91 @@
+"""The whole-sequence refinement: its sparse Jacobian, its noise weighting, and what it recovers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from eigenmotion.cameras import Camera
+from eigenmotion.kinematics import forward
+from eigenmotion.tracking import JointProjectionTerm, RefineOptions, Tracker, TrackerOptions, refine
+from eigenmotion.tracking.refine import noise_scales, sequence_energy
+from tests.test_tracking import toy_model
+
+
+def _walk(n=24, fps=30.0, off_model=0.0, seed=0):
+    """A model motion walking across a side camera, optionally pushed off the model's subspace."""
+    model = toy_model()
+    skel = model.skeleton
+    mu = 0.15 + np.arange(n) / fps
+    g = np.zeros((n, 6))
+    g[:, 1] = 1.0
+    g[:, 2] = 1.1 * np.arange(n) / fps
+    angles = model.pose(mu, np.array([0.4, -0.2, 0.1])).pose
+    if off_model:
+        # a smooth per-joint deviation the three eigen-motions cannot express
+        rng = np.random.default_rng(seed)
+        amp = rng.normal(size=skel.n_dofs) * off_model
+        angles = angles + amp * np.sin(2 * np.pi * np.arange(n) / n)[:, None]
+    truth = forward(skel, g[:, :3], g[:, 3:], angles)
+    cam = Camera.look_at([6, 1, 0.6], [0, 1, 0.6], 600)
+    return model, truth, cam, mu, g
+
+
+@pytest.mark.parametrize("options", [RefineOptions(), RefineOptions(global_style=True, residual_sd=None)])
+def test_sequence_energy_jacobian_matches_finite_differences(options):
+    model, truth, cam, mu, g = _walk(n=8)
+    kp = cam.project(truth) + np.random.default_rng(2).normal(size=(8, 19, 2))
+    kp[3, 5] = np.nan
+    term = JointProjectionTerm(cam, kp, np.arange(19))
+    tracker = Tracker(model, options=TrackerOptions(components=None))
+    start = tracker.track([term], 8, 30.0, mu0=mu, g0=g)
+    energy = sequence_energy(tracker, [term], start, options)
+    s = energy.s0 + np.random.default_rng(3).normal(size=len(energy.s0)) * 0.01
+    _, jac = energy.fun(s, True)
+    assert jac is not None
+    jac = jac.toarray()
+    num = np.zeros_like(jac)
+    for k in range(len(s)):
+        d = np.zeros(len(s))
+        d[k] = 1e-6
+        num[:, k] = (energy.fun(s + d, False)[0] - energy.fun(s - d, False)[0]) / 2e-6
+    np.testing.assert_allclose(jac, num, atol=1e-4 * np.abs(jac).max())
+
+
+def test_noise_scales_estimate_the_observation_noise():
+    _, truth, cam, _, _ = _walk()
+    pos = truth.copy()
+    rng = np.random.default_rng(4)
+    noisy = JointProjectionTerm(cam, cam.project(truth) + rng.normal(size=(len(truth), 19, 2)) * 2.0, np.arange(19))
+    exact = JointProjectionTerm(cam, cam.project(truth), np.arange(19))
+    frames = np.arange(len(truth))
+    s_noisy, s_exact = noise_scales([noisy, exact], frames, pos, floor=0.3)
+    assert s_noisy == pytest.approx(0.5, rel=0.1)  # 1 / (2 px)
+    assert s_exact == pytest.approx(1 / 0.3)  # noise-free: the floor
+
+
+def test_refinement_recovers_poses_off_the_model():
+    """2D of a motion outside the model's subspace: the residual angles fit what the model
+    cannot, and the 3D error drops below the sliding window's."""
+    model, truth, cam, _, _ = _walk(n=40, off_model=0.08, seed=1)
+    term = JointProjectionTerm(cam, cam.project(truth), np.arange(19))
+    tracker = Tracker(model, options=TrackerOptions(components=None))
+    online = tracker.track([term], len(truth), 30.0)
+    refined = refine(tracker, [term], online)
+    e_online = np.linalg.norm(online.joints3d - truth, axis=-1).mean()
+    e_refined = np.linalg.norm(refined.joints3d - truth, axis=-1).mean()
+    assert e_refined < 0.8 * e_online
+    reproj = np.linalg.norm(cam.project(refined.joints3d) - term.keypoints, axis=-1).mean()
+    assert reproj < np.linalg.norm(cam.project(online.joints3d) - term.keypoints, axis=-1).mean()
+    # the model part alone is what the window found, give or take: the residual is small
+    model_pose = model.pose(refined.mu, refined.alpha).pose
+    assert np.abs(refined.angles - model_pose).max() < 0.5
+
+
+def test_refinement_on_the_model_keeps_poses_on_the_model():
+    model, truth, cam, _, _ = _walk()
+    term = JointProjectionTerm(cam, cam.project(truth), np.arange(19))
+    tracker = Tracker(model, options=TrackerOptions(components=None))
+    refined = refine(tracker, [term], tracker.track([term], len(truth), 30.0), RefineOptions(residual_sd=None))
+    np.testing.assert_allclose(refined.angles, model.pose(refined.mu, refined.alpha).pose, atol=1e-12)
+    assert np.linalg.norm(refined.joints3d - truth, axis=-1).mean() < 0.02
