@@ -167,12 +167,16 @@ def fit_pose_batch(
     return x, rms
 
 
-def refine_offsets(skel: Skeleton, x: NDArray, points: NDArray, prior_frames: float = 20.0) -> Skeleton:
+def refine_offsets(skel: Skeleton, x: NDArray, points: NDArray, prior_frames: float = 1.0) -> Skeleton:
     """Rest offsets that best explain the source points given the fitted joint frames.
 
     With the frames fixed, each offset is linear in the data: the mean over frames of the
-    source bone vector expressed in the parent's frame, pulled towards the template by
-    ``prior_frames`` pseudo-frames so that the angles keep their anatomical meaning.
+    source bone vector expressed in the parent's frame, with ``prior_frames`` pseudo-frames
+    of the template (a guard for very short motions). The pull must stay weak: the template's
+    hip directions differ from a real pelvis by tens of degrees, and a rigid part fitted with
+    the wrong offsets is matched only on average — a few millimetres of systematic mismatch
+    that a monocular tracker turns into centimetres of depth (its body looks a little too
+    big or too small).
     """
     _, glob = forward_with_frames(skel, x[:, :3], x[:, 3:6], x[:, 6:])
     offsets = skel.offsets.copy()
@@ -184,7 +188,7 @@ def refine_offsets(skel: Skeleton, x: NDArray, points: NDArray, prior_frames: fl
 
 
 def retarget(
-    motion: Motion, family: str | None = None, skeleton: Skeleton | None = None, refine_rounds: int = 2
+    motion: Motion, family: str | None = None, skeleton: Skeleton | None = None, refine_rounds: int = 4
 ) -> RetargetResult:
     """Fit the canonical body model to ``motion`` (any supported family).
 
