@@ -117,3 +117,64 @@ def test_overlay_on_video_frames(tmp_path):
     img = plt.imread(written[0])
     assert img.shape[:2] == (48, 64)
     assert np.abs(img[..., :3] - 0.5).max() > 0.1  # the skeleton was drawn over the frame
+
+
+def _gray_video(path, n, width, height, fps=30.0):
+    from eigenmotion.io.video import write_video
+
+    return write_video((np.full((height, width, 3), 100 + t, np.uint8) for t in range(n)), path, fps)
+
+
+def test_video_round_trip(tmp_path):
+    from eigenmotion.io.video import read_video_frames, video_info
+
+    _gray_video(tmp_path / "v.mp4", 12, 64, 48)
+    info = video_info(tmp_path / "v.mp4")
+    assert (info["width"], info["height"], info["frames"]) == (64, 48, 12)
+    assert info["fps"] == pytest.approx(30.0)
+    frames = list(read_video_frames(tmp_path / "v.mp4"))
+    assert len(frames) == 12 and frames[0].shape == (48, 64, 3) and frames[0].dtype == np.uint8
+    assert abs(float(frames[5].mean()) - 105) < 4  # lossy, but the content survives
+    assert not list(tmp_path.glob("*.part*"))  # written through a temporary file
+
+
+def test_bad_video_files_get_clear_errors(tmp_path):
+    from eigenmotion.errors import MotionFileError
+    from eigenmotion.io.video import read_video_frames, video_info
+
+    with pytest.raises(MotionFileError, match="no such video"):
+        video_info(tmp_path / "missing.mp4")
+    (tmp_path / "junk.mp4").write_text("not a video\n")
+    with pytest.raises(MotionFileError, match=r"junk\.mp4"):
+        list(read_video_frames(tmp_path / "junk.mp4"))
+
+
+def test_track_draws_the_overlay_on_a_video(model_file, tmp_path):
+    from eigenmotion.evaluation.protocol import synthetic_sequence
+    from eigenmotion.io.keypoints import LAYOUTS
+    from eigenmotion.io.video import read_video_frames
+    from eigenmotion.retarget import CANONICAL_JOINTS
+
+    seq = synthetic_sequence(bundled("07_01"), every=8)
+    n = 20
+    write_camera(tmp_path / "cam.json", seq.camera)
+    uv = seq.camera.project(seq.truth[:n])
+    anns = []
+    for t in range(n):
+        kp = np.zeros((17, 3))
+        for i, name in LAYOUTS["coco17"].items():
+            kp[i] = [*uv[t, CANONICAL_JOINTS.index(name)], 0.9]
+        anns.append({"image_id": t, "keypoints": kp.reshape(-1).tolist()})
+    (tmp_path / "kp.json").write_text(json.dumps(anns))
+    _gray_video(tmp_path / "clip.mp4", n, seq.camera.width, seq.camera.height, fps=15.0)
+    args = ["track", str(model_file), "--keypoints", str(tmp_path / "kp.json"), "--camera", str(tmp_path / "cam.json"),
+            "-o", str(tmp_path / "out" / "walk"), "--video", str(tmp_path / "clip.mp4"), "--online"]  # fmt: skip
+    assert main(args) == 0
+    summary = json.loads((tmp_path / "out" / "walk.json").read_text())
+    assert summary["fps"] == pytest.approx(15.0)  # taken from the video
+    drawn = list(read_video_frames(tmp_path / "out" / "walk_overlay.mp4"))
+    assert len(drawn) == n and drawn[0].shape == (seq.camera.height, seq.camera.width, 3)
+    assert np.abs(drawn[3].astype(float) - 103).max() > 60  # the skeleton was drawn over the frame
+    assert (tmp_path / "out" / "walk_overlay.png").exists()
+    both = [*args, "--frames", str(tmp_path)]
+    assert main(both) == 2

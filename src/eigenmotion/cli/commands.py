@@ -247,6 +247,8 @@ def _track(args) -> int:
     from ..io.keypoints import read_keypoints
     from ..tracking import JointProjectionTerm, Tracker
 
+    if args.frames and args.video:
+        raise ValueError("give the video's frames either as --frames DIR or as --video FILE, not both")
     model = MotionModel.load(args.model)
     cam = read_camera(args.camera)
     kp = read_keypoints(args.keypoints, args.layout, image_size=(cam.width, cam.height))
@@ -259,7 +261,20 @@ def _track(args) -> int:
         skel = scale_skeleton(skel, args.height / float(np.ptp(skel.rest_positions()[:, 1])))
     term = JointProjectionTerm(cam, kp.points, kp.joints, kp.confidence, huber_px=args.robust)
     tracker = Tracker(model, skel, _tracker_options(args))
-    result = tracker.track([term], len(kp.points), args.fps, progress=_progress("tracking"))
+    fps = args.fps
+    if args.video:
+        from ..io.video import video_info
+
+        info = video_info(args.video)
+        if (info["width"], info["height"]) != (cam.width, cam.height):
+            print(f"warning: {args.video} is {info['width']}x{info['height']}, the camera {cam.width}x{cam.height}",
+                  file=sys.stderr)  # fmt: skip
+        if info["frames"] != len(kp.points):
+            print(f"warning: {info['frames']} frames in {args.video} for {len(kp.points)} keypoint frames",
+                  file=sys.stderr)  # fmt: skip
+        fps = fps or info["fps"] or 30.0
+    fps = fps or 30.0
+    result = tracker.track([term], len(kp.points), fps, progress=_progress("tracking"))
     if (refinement := _refinement(args)) is not None:
         result = refine(tracker, [term], result, refinement)
     out = Path(args.output)
@@ -268,22 +283,27 @@ def _track(args) -> int:
     np.savez(out.with_suffix(".npz"), alpha=result.alpha, mu=result.mu, g=result.g, joints3d=result.joints3d,
              joint_names=np.array(result.skeleton.names), cost=result.cost, reinitialised=np.array(result.reinitialised))  # fmt: skip
     summary = {
-        "frames": len(result.mu), "fps": args.fps, "layout": kp.layout, "missing_frames": kp.missing_frames,
+        "frames": len(result.mu), "fps": fps, "layout": kp.layout, "missing_frames": kp.missing_frames,
         "reinitialised_frames": result.reinitialised, "mean_cost_px2": float(result.cost.mean()),
         "alpha": result.alpha.tolist(), "mu": result.mu.tolist(), "g": result.g.tolist(),
         "joints3d": result.joints3d.round(5).tolist(), "cost": result.cost.tolist(),
     }  # fmt: skip
     out.with_suffix(".json").write_text(json.dumps(summary))
-    if args.overlay or args.frames:
-        from ..viz.report import frame_images, overlay_frames, overlay_strip
+    if args.overlay or args.frames or args.video:
+        from ..viz.report import frame_images, overlay_frames, overlay_strip, overlay_video
 
-        images = frame_images(Path(args.frames)) if args.frames else None
+        images: list[Path] | dict | None = frame_images(Path(args.frames)) if args.frames else None
         if images is not None and len(images) != len(result.mu):
             print(f"warning: {len(images)} frames in {args.frames} for {len(result.mu)} keypoint frames; "
                   "overlaying the first ones", file=sys.stderr)  # fmt: skip
+        if args.video:
+            video_out, kept = overlay_video(cam, result.joints3d, term.keypoints, result.skeleton.parents,
+                                            Path(args.video), out.with_name(out.name + "_overlay.mp4"), fps)  # fmt: skip
+            images = kept
+            print(f"wrote {video_out}")
         overlay_strip(cam, result.joints3d, term.keypoints, result.skeleton.parents,
                       out.with_name(out.name + "_overlay.png"), images=images)  # fmt: skip
-        if images is not None:
+        if args.frames:
             overlay_frames(cam, result.joints3d, term.keypoints, result.skeleton.parents, images,
                            out.with_name(out.name + "_overlay"))  # fmt: skip
     print(f"tracked {len(result.mu)} frames; mean cost {result.cost.mean():.2f} px^2 per frame"
@@ -299,11 +319,13 @@ def register_track(sub) -> None:
     p.add_argument("--camera", required=True, help="camera file (.json, OpenCV .yml, .toml rig)")
     p.add_argument("-o", "--output", required=True, help="output path prefix")
     p.add_argument("--layout", choices=["coco17", "body25", "mediapipe33"])
-    p.add_argument("--fps", type=float, default=30.0, help="frame rate of the keypoints")
+    p.add_argument("--fps", type=float, help="frame rate of the keypoints (default: the video's, else 30)")
     p.add_argument("--height", type=float, help="subject height (m) to scale the model's skeleton")
     p.add_argument("--robust", type=float, default=None, metavar="PX", help="Huber loss threshold (pixels)")
     p.add_argument("--overlay", action="store_true", help="also write an overlay strip PNG")
     p.add_argument("--frames", help="folder of the video's frames (.png/.jpg): overlay drawn on them, one PNG each")
+    p.add_argument("--video", help="the video file (.mp4, .avi, ...): overlay drawn on its frames, written as a video "
+                   "(needs the 'video' extra)")  # fmt: skip
     _add_tracking_options(p)
     p.set_defaults(run=_track)
 

@@ -200,17 +200,49 @@ def frame_images(folder: Path) -> list[Path]:
     return files
 
 
+def _image_at(images, t: int):
+    """Frame ``t`` of ``images``: a sequence of image files or arrays, or a {frame: array} dict."""
+    if images is None:
+        return None
+    if isinstance(images, dict):
+        return images.get(t)
+    if t >= len(images):
+        return None
+    image = images[t]
+    return _plt().imread(image) if isinstance(image, str | Path) else image
+
+
 def overlay_strip(camera, joints3d, keypoints, parents, path: Path, frames: int = 8, images=None) -> Path:
     """Projected tracked skeleton (lines) over the observed 2D joints (dots), a strip of frames,
-    drawn on the video frames when ``images`` (one file per tracked frame) are given (Fig. 12)."""
+    drawn on the video frames when ``images`` are given (Fig. 12): image files or arrays, one
+    per tracked frame, or a {frame: array} dict holding at least :func:`strip_frames`."""
     plt = _plt()
-    idx = np.linspace(0, len(joints3d) - 1, frames).astype(int)
     fig, axes = plt.subplots(1, frames, figsize=(2 * frames, 2.4))
-    for ax, t in zip(np.atleast_1d(axes), idx, strict=True):
-        image = plt.imread(images[t]) if images is not None and t < len(images) else None
-        _draw_overlay(ax, camera, joints3d[t], None if keypoints is None else keypoints[t], parents, image)
+    for ax, t in zip(np.atleast_1d(axes), strip_frames(len(joints3d), frames), strict=True):
+        _draw_overlay(
+            ax, camera, joints3d[t], None if keypoints is None else keypoints[t], parents, _image_at(images, t)
+        )
         ax.set_title(f"frame {t}", fontsize=8)
     return _save(plt, fig, path, dpi=100)
+
+
+def strip_frames(n_frames: int, frames: int = 8) -> list[int]:
+    """The frames an overlay strip shows."""
+    return [int(t) for t in np.linspace(0, n_frames - 1, frames).astype(int)]
+
+
+def render_overlay(camera, joints3d_t, keypoints_t, parents, image) -> np.ndarray:
+    """One frame's overlay at the image's own size, as an RGB uint8 array."""
+    plt = _plt()
+    h, w = image.shape[:2]
+    fig = plt.figure(figsize=(w / 100, h / 100), dpi=100)
+    ax = fig.add_axes((0, 0, 1, 1))
+    _draw_overlay(ax, camera, joints3d_t, keypoints_t, parents, image)
+    ax.axis("off")
+    fig.canvas.draw()
+    rgba = np.asarray(fig.canvas.buffer_rgba())
+    plt.close(fig)
+    return rgba[:h, :w, :3].copy()
 
 
 def overlay_frames(camera, joints3d, keypoints, parents, images, out: Path) -> list[Path]:
@@ -218,18 +250,35 @@ def overlay_frames(camera, joints3d, keypoints, parents, images, out: Path) -> l
     plt = _plt()
     out.mkdir(parents=True, exist_ok=True)
     written = []
-    for t, image_path in enumerate(images[: len(joints3d)]):
-        image = plt.imread(image_path)
-        h, w = image.shape[:2]
-        fig = plt.figure(figsize=(w / 100, h / 100), dpi=100)
-        ax = fig.add_axes((0, 0, 1, 1))
-        _draw_overlay(ax, camera, joints3d[t], None if keypoints is None else keypoints[t], parents, image)
-        ax.axis("off")
+    for t in range(min(len(images), len(joints3d))):
+        image = _image_at(images, t)
+        rgb = render_overlay(camera, joints3d[t], None if keypoints is None else keypoints[t], parents, image)
         target = out / f"overlay_{t:05d}.png"
-        fig.savefig(target, dpi=100)
-        plt.close(fig)
+        plt.imsave(target, rgb)
         written.append(target)
     return written
 
 
-__all__ = ["CANONICAL_JOINTS", "frame_images", "model_report", "overlay_frames", "overlay_strip"]
+def overlay_video(camera, joints3d, keypoints, parents, video: Path, out: Path, fps: float) -> tuple[Path, dict]:
+    """The overlay drawn on every frame of a video file, encoded as a video at ``out``; returns
+    it and the decoded frames an overlay strip shows ({frame: array})."""
+    from ..io.video import read_video_frames, write_video
+
+    keep = set(strip_frames(len(joints3d)))
+    kept: dict[int, np.ndarray] = {}
+
+    def drawn():
+        for t, image in enumerate(read_video_frames(video)):
+            if t >= len(joints3d):
+                break
+            if t in keep:
+                kept[t] = image
+            yield render_overlay(camera, joints3d[t], None if keypoints is None else keypoints[t], parents, image)
+
+    return write_video(drawn(), out, fps), kept
+
+
+__all__ = [
+    "CANONICAL_JOINTS", "frame_images", "model_report", "overlay_frames", "overlay_strip", "overlay_video",
+    "render_overlay", "strip_frames",
+]  # fmt: skip
