@@ -11,8 +11,9 @@ joint-angle residual delta_t about the model's pose:
 
 The residual lets the pose leave the model's subspace by about as much as a held-out
 person's poses do (the walk model's held-out reconstruction error is ~3.3 degrees per joint
-angle), so that the motion model acts as a prior rather than a hard constraint. Because a
-residual can also fit observation noise, each term's weight is re-estimated from the
+angle), so that the motion model acts as a prior rather than a hard constraint; it is also
+asked to be smooth in time (a second-difference prior). Because a residual can also fit
+observation noise, each term's weight is re-estimated from the
 sliding window's fit: an observation term whose whitened residuals have RMS s is
 down-weighted by 1 / max(s, noise_floor)^2 (the maximum-likelihood noise level).
 
@@ -45,6 +46,8 @@ class RefineOptions:
     m/s^2) can be asked for without lag. ``style_prior`` and ``sigma_alpha_rate`` play the
     roles they have in :class:`TrackerOptions`, per frame. ``estimate_noise`` re-weights each
     observation term from the sliding window's residuals, never below ``noise_floor``.
+    ``sigma_residual_accel`` (rad/s^2) asks the residual to change smoothly: a person's
+    departure from the model is smooth in time, observation noise is not.
     The values were chosen on the training walks (02_01, 06_01, 07_01, 08_01) only.
     """
 
@@ -53,9 +56,10 @@ class RefineOptions:
     global_style: bool = False
     sigma_root_accel: float = 5.0
     style_prior: float = 0.3
-    sigma_alpha_rate: float = 1.5
+    sigma_alpha_rate: float = 0.5
     estimate_noise: bool = True
     noise_floor: float = 0.3
+    sigma_residual_accel: float | None = 10.0
 
 
 def _difference_rows(n: int, width: int, offset: int, weight: NDArray, order: int):
@@ -133,6 +137,9 @@ def sequence_energy(tracker: Tracker, terms: Sequence, start: TrackResult, optio
         assert o.residual_sd is not None
         entries.append((np.arange(n * d), o_d + np.arange(n * d), np.full(n * d, 1.0 / o.residual_sd), n * d))
         rhs.append(np.zeros(n * d))
+        if o.sigma_residual_accel is not None:
+            entries.append(_difference_rows(n, d, o_d, np.full(d, fps**2 / o.sigma_residual_accel), 2))
+            rhs.append(np.zeros(entries[-1][3]))
     rows, cols, vals, offset = [], [], [], 0
     for r_, c_, v_, count in entries:
         rows.append(r_ + offset)
