@@ -58,21 +58,26 @@ def test_evaluate_json_and_npz(model_file, tmp_path):
     assert "lfemur" in list(z["joint_names"])
 
 
-def test_track_from_coco_keypoints(model_file, tmp_path):
-    from eigenmotion.evaluation.protocol import synthetic_sequence
+def _write_coco(path, uv):
+    """COCO-17 annotations (one per frame, confidence 0.9) of canonical joint pixels (T, 19, 2)."""
     from eigenmotion.io.keypoints import LAYOUTS
     from eigenmotion.retarget import CANONICAL_JOINTS
 
-    seq = synthetic_sequence(bundled("07_01"), every=4)
-    write_camera(tmp_path / "cam.json", seq.camera)
-    uv = seq.camera.project(seq.truth)
     anns = []
-    for t in range(seq.n_frames):
+    for t in range(len(uv)):
         kp = np.zeros((17, 3))
         for i, name in LAYOUTS["coco17"].items():
             kp[i] = [*uv[t, CANONICAL_JOINTS.index(name)], 0.9]
         anns.append({"image_id": t, "keypoints": kp.reshape(-1).tolist()})
-    (tmp_path / "kp.json").write_text(json.dumps(anns))
+    path.write_text(json.dumps(anns))
+
+
+def test_track_from_coco_keypoints(model_file, tmp_path):
+    from eigenmotion.evaluation.protocol import synthetic_sequence
+
+    seq = synthetic_sequence(bundled("07_01"), every=4)
+    write_camera(tmp_path / "cam.json", seq.camera)
+    _write_coco(tmp_path / "kp.json", seq.camera.project(seq.truth))
     args = ["track", str(model_file), "--keypoints", str(tmp_path / "kp.json"), "--camera", str(tmp_path / "cam.json"),
             "-o", str(tmp_path / "out" / "walk"), "--fps", "30"]  # fmt: skip
     assert main(args) == 0
@@ -151,21 +156,12 @@ def test_bad_video_files_get_clear_errors(tmp_path):
 
 def test_track_draws_the_overlay_on_a_video(model_file, tmp_path):
     from eigenmotion.evaluation.protocol import synthetic_sequence
-    from eigenmotion.io.keypoints import LAYOUTS
     from eigenmotion.io.video import read_video_frames
-    from eigenmotion.retarget import CANONICAL_JOINTS
 
     seq = synthetic_sequence(bundled("07_01"), every=8)
     n = 20
     write_camera(tmp_path / "cam.json", seq.camera)
-    uv = seq.camera.project(seq.truth[:n])
-    anns = []
-    for t in range(n):
-        kp = np.zeros((17, 3))
-        for i, name in LAYOUTS["coco17"].items():
-            kp[i] = [*uv[t, CANONICAL_JOINTS.index(name)], 0.9]
-        anns.append({"image_id": t, "keypoints": kp.reshape(-1).tolist()})
-    (tmp_path / "kp.json").write_text(json.dumps(anns))
+    _write_coco(tmp_path / "kp.json", seq.camera.project(seq.truth[:n]))
     _gray_video(tmp_path / "clip.mp4", n, seq.camera.width, seq.camera.height, fps=15.0)
     args = ["track", str(model_file), "--keypoints", str(tmp_path / "kp.json"), "--camera", str(tmp_path / "cam.json"),
             "-o", str(tmp_path / "out" / "walk"), "--video", str(tmp_path / "clip.mp4"), "--online"]  # fmt: skip
