@@ -194,3 +194,43 @@ def test_a_skeleton_family_that_cannot_be_retargeted_is_reported(tiny_dir):
     with pytest.warns(UserWarning, match="cannot be mapped onto the canonical body model"):
         _, report = learn([tiny_dir / "tiny.bvh", data.trial("07_01").path, data.trial("07_02").path], "walk")
     assert report.skipped[0][0].endswith("tiny.bvh")
+
+
+def test_exact_offsets_reproduce_the_source_better():
+    from eigenmotion.io import load_motion
+    from eigenmotion.retarget import retarget
+
+    motion = load_motion(data.trial("06_01").path).without_leading_rest_frame()[::4]
+    anatomical, exact = retarget(motion), retarget(motion, exact=True)
+    assert exact.mean_error_mm < anatomical.mean_error_mm
+    pelvis = [0, 1, 5]  # the pelvis is one rigid part in the file: exact offsets match it closely
+    assert exact.error_mm[:, pelvis].mean() < 0.7 * anatomical.error_mm[:, pelvis].mean()
+
+
+def test_mirrored_motion_is_the_reflection_with_sides_traded():
+    from eigenmotion.io import load_motion
+    from eigenmotion.retarget import CANONICAL_JOINTS, mirror_motion, retarget
+
+    canon = retarget(load_motion(data.trial("07_01").path)[:40]).motion
+    mirrored = mirror_motion(canon)
+    partner = [
+        CANONICAL_JOINTS.index({"l": "r_", "r": "l_"}[n[0]] + n[2:]) if n[:2] in ("l_", "r_") else i
+        for i, n in enumerate(CANONICAL_JOINTS)
+    ]
+    reflected = (canon.positions() * [-1.0, 1.0, 1.0])[:, partner]
+    np.testing.assert_allclose(mirrored.positions(), reflected, atol=1e-12)
+    twice = mirror_motion(mirrored)
+    np.testing.assert_allclose(twice.angles, canon.angles, atol=1e-15)
+    np.testing.assert_allclose(twice.skeleton.offsets, canon.skeleton.offsets, atol=1e-15)
+    with pytest.raises(ValueError, match="canonical"):
+        mirror_motion(load_motion(data.trial("07_01").path))
+
+
+def test_learning_with_mirrors_doubles_the_cycles(walk_model):
+    model, report = walk_model
+    trials = [data.trial(n).path for n in ("07_01", "07_02", "08_01", "02_01")]
+    mirrored, _ = learn(trials, "walk", mirror=True)
+    flags = [t.get("mirrored", False) for t in mirrored.training]
+    assert sum(flags) >= 0.8 * len(report.segments) and len(flags) - sum(flags) == len(report.segments)
+    # each mirrored cycle keeps its trial's name, so leaving a trial out leaves its mirror out
+    assert {t["trial"] for t in mirrored.training} == {t["trial"] for t in model.training}

@@ -134,7 +134,7 @@ def synthetic_sequence(
     """Project a mocap file through the protocol's virtual camera, with optional noise and drops."""
     motion = load_motion(path).without_leading_rest_frame()[::every]
     fam, truth = source_points(motion)
-    truth_canon = retarget(motion).motion
+    truth_canon = retarget(motion, exact=True).motion  # the subject's own body, as exact as it gets
     cam = virtual_camera(truth, view)
     if joints == "all":
         sel = np.arange(len(CANONICAL_JOINTS))

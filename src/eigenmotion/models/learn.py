@@ -23,7 +23,7 @@ from ..errors import MotionFileError
 from ..io import find_motion_files, load_motion
 from ..motion import Motion
 from ..retarget import retarget
-from ..retarget.canonical import canonical_skeleton
+from ..retarget.canonical import canonical_skeleton, mirror_motion
 from ..retarget.families import detect_family
 from ..skeleton import Skeleton
 from .motion_model import MotionModel
@@ -66,6 +66,7 @@ class Segment:
     angles: NDArray  # (S, D)
     root_velocity: NDArray  # (S, 4)
     duration: float
+    mirrored: bool = False
 
 
 @dataclass
@@ -148,6 +149,7 @@ def learn(
     progress: Callable[[int, int, str], None] | None = None,
     key_frames: dict[str, list[list[int]]] | None = None,
     native: bool = False,
+    mirror: bool = False,
 ) -> tuple[MotionModel, LearnReport]:
     """Learn a motion model from motion-capture files or folders.
 
@@ -171,6 +173,11 @@ def learn(
         Learn on the trials' own joint angles instead of the canonical body model. All trials
         must then share one skeleton layout (one family); such models can be sampled and
         reported, while tracking and evaluation need canonical models.
+    mirror : bool
+        Also learn from every trial reflected left-to-right (:func:`mirror_motion`): twice the
+        motions, and styles free of the training subjects' own left-right asymmetries. Mirrored
+        cycles keep their trial's name (so leaving a trial out leaves its mirror out too) and
+        are marked ``"mirrored": True`` in the model's training list. Canonical models only.
 
     Warns
     -----
@@ -188,7 +195,7 @@ def learn(
         label, item = src if isinstance(src, tuple) else (activity, src)
         files.extend([(label, item)] if isinstance(item, Motion) else [(label, f) for f in find_motion_files([item])])
     report = LearnReport()
-    prepared: list[tuple[str, Path | Motion, Motion, str, list[Cycle]]] = []
+    prepared: list[tuple[str, Path | Motion, Motion, str, list[Cycle], bool]] = []
     for i, (label, f) in enumerate(files):
         trial = trial_name(f)
         if progress:
@@ -211,20 +218,30 @@ def learn(
             report.skipped.append((where, reason))
             warnings.warn(f"skipping {where}: {reason}", stacklevel=2)
             continue
-        prepared.append((label, f, canon, prep.family, cuts))
+        prepared.append((label, f, canon, prep.family, cuts, False))
+        if mirror and not native:
+            flipped = mirror_motion(canon)
+            try:  # the mirror's cycles are its own: the other foot leads
+                flip_cuts = detect_cycles(flipped) if cyc else [detect_swing(flipped)]
+            except CycleDetectionError as exc:
+                report.skipped.append((f"{trial} (mirrored)", str(exc)))
+                continue
+            prepared.append((label, f, flipped, prep.family, flip_cuts, True))
     if progress:
         progress(len(files), len(files), "")
     if cyc:
         key_phases = [0.0, 0.5, 1.0]
     else:
-        fractions = [np.subtract(c.keys, c.keys[0]) / (c.keys[-1] - c.keys[0]) for *_, cuts in prepared for c in cuts]
+        fractions = [
+            np.subtract(c.keys, c.keys[0]) / (c.keys[-1] - c.keys[0]) for *_, cuts, _ in prepared for c in cuts
+        ]
         key_phases = np.mean(fractions, axis=0).tolist() if fractions else []
-    for label, f, canon, family, cuts in prepared:
+    for label, f, canon, family, cuts, flipped in prepared:
         for c in cuts:
             angles, rv = normalise(canon, c, key_phases, s, cyc)
             report.segments.append(
                 Segment(trial_name(f), subject_of(f), family, label, c.keys, angles, rv,
-                        (c.keys[-1] - c.keys[0]) / canon.fps)
+                        (c.keys[-1] - c.keys[0]) / canon.fps, flipped)
             )  # fmt: skip
     if len(report.segments) < 2:
         raise ValueError(
@@ -233,12 +250,13 @@ def learn(
         )
     data = np.stack([seg.angles for seg in report.segments])
     pca = PCAMotionModel(n_components=n_components, variance=variance, cyclic=cyc).fit(data)
-    offsets = np.mean([canon.skeleton.offsets for _, _, canon, _, _ in prepared], axis=0)
+    offsets = np.mean([canon.skeleton.offsets for _, _, canon, *_ in prepared], axis=0)
     base = prepared[0][2].skeleton if native else canonical_skeleton()
     skel = Skeleton(base.names, base.parents, offsets, base.joint_axes, base.pre_rotations, base.limits,
                     base.convention, base.family, base.source_unit, base.source_root_channels)  # fmt: skip
     training = [
         {"trial": g.trial, "subject": g.subject, "family": g.family, "activity": g.label, "keys": list(g.keys)}
+        | ({"mirrored": True} if g.mirrored else {})
         for g in report.segments
     ]
     model = MotionModel(

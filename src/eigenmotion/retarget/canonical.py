@@ -74,3 +74,51 @@ def bone_lengths_of(skeleton: Skeleton) -> np.ndarray:
     if skeleton.names != CANONICAL_JOINTS:
         raise ValueError("not a canonical skeleton")
     return skeleton.bone_lengths()
+
+
+def _mirror_plan(skeleton) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For the joint-angle vector of a canonical skeleton: the source index and sign of each
+    mirrored dof, and the joint each joint trades places with."""
+    names = list(skeleton.names)
+    partner = np.array([names.index("r_" + n[2:]) if n.startswith("l_") else
+                        names.index("l_" + n[2:]) if n.startswith("r_") else i for i, n in enumerate(names)])  # fmt: skip
+    starts = np.concatenate([[0], np.cumsum([_n_dofs(a) for a in skeleton.joint_axes[1:]])])
+    source, sign = [], []
+    for j in range(1, len(names)):
+        axes, k = skeleton.joint_axes[j], partner[j]
+        first = starts[k - 1]
+        if axes == "v":  # reflecting x: the rotation vector (vx, vy, vz) becomes (vx, -vy, -vz)
+            source += [first, first + 1, first + 2]
+            sign += [1.0, -1.0, -1.0]
+        else:  # an Euler axis: x angles keep their sign, y and z angles change it
+            source += [first + c for c in range(len(axes))]
+            sign += [1.0 if a == "x" else -1.0 for a in axes]
+    return np.array(source, int), np.array(sign), partner
+
+
+def _n_dofs(axes: str) -> int:
+    return 3 if axes == "v" else len(axes)
+
+
+def mirror_motion(motion):
+    """The motion reflected through the body's sagittal plane (world x -> -x), left and right
+    traded: what the same person would do with the other foot leading. Its joint positions are
+    exactly the original's reflected, with each l_/r_ pair swapped (on the mirrored skeleton:
+    offsets reflected and traded too). Canonical skeletons only."""
+    from ..motion import Motion
+    from ..skeleton import Skeleton
+
+    skel = motion.skeleton
+    if skel.family != "canonical":
+        raise ValueError("mirroring needs a motion on the canonical body model (retarget it first)")
+    source, sign, partner = _mirror_plan(skel)
+    flip = np.array([-1.0, 1.0, 1.0])
+    offsets = skel.offsets[partner] * flip
+    limits = skel.limits[source] if skel.limits is not None else None
+    if limits is not None:  # a negated axis has mirrored bounds
+        limits = np.where(sign[:, None] > 0, limits, -limits[:, ::-1])
+    mirrored = Skeleton(skel.names, skel.parents, offsets, skel.joint_axes, limits=limits, convention=skel.convention,
+                        family=skel.family)  # fmt: skip
+    root_sign = np.array([1.0 if a == "x" else -1.0 for a in skel.root_axes])
+    return Motion(mirrored, motion.root_position * flip, motion.root_rotation * root_sign,
+                  motion.angles[:, source] * sign, fps=motion.fps, source=motion.source)  # fmt: skip

@@ -167,16 +167,18 @@ def fit_pose_batch(
     return x, rms
 
 
-def refine_offsets(skel: Skeleton, x: NDArray, points: NDArray, prior_frames: float = 1.0) -> Skeleton:
+ANATOMICAL_PRIOR_FRAMES = 20.0  # offsets pulled towards the template: angles mean the same in every trial
+EXACT_PRIOR_FRAMES = 1.0  # offsets from the data (a guard for very short motions)
+
+
+def refine_offsets(
+    skel: Skeleton, x: NDArray, points: NDArray, prior_frames: float = ANATOMICAL_PRIOR_FRAMES
+) -> Skeleton:
     """Rest offsets that best explain the source points given the fitted joint frames.
 
     With the frames fixed, each offset is linear in the data: the mean over frames of the
-    source bone vector expressed in the parent's frame, with ``prior_frames`` pseudo-frames
-    of the template (a guard for very short motions). The pull must stay weak: the template's
-    hip directions differ from a real pelvis by tens of degrees, and a rigid part fitted with
-    the wrong offsets is matched only on average — a few millimetres of systematic mismatch
-    that a monocular tracker turns into centimetres of depth (its body looks a little too
-    big or too small).
+    source bone vector expressed in the parent's frame, pulled towards the template by
+    ``prior_frames`` pseudo-frames.
     """
     _, glob = forward_with_frames(skel, x[:, :3], x[:, 3:6], x[:, 6:])
     offsets = skel.offsets.copy()
@@ -188,9 +190,18 @@ def refine_offsets(skel: Skeleton, x: NDArray, points: NDArray, prior_frames: fl
 
 
 def retarget(
-    motion: Motion, family: str | None = None, skeleton: Skeleton | None = None, refine_rounds: int = 4
+    motion: Motion, family: str | None = None, skeleton: Skeleton | None = None, exact: bool = False
 ) -> RetargetResult:
     """Fit the canonical body model to ``motion`` (any supported family).
+
+    Two uses want two kinds of offsets. Learning compares joint angles across trials, and an
+    angle means something only relative to its bone's rest direction, so by default the
+    offsets are pulled towards the template's (2 rounds, ``ANATOMICAL_PRIOR_FRAMES``): the
+    same motion gives the same angles in every trial and family. Tracking a person with
+    their own body wants the offsets that reproduce their joints best (``exact=True``: 4
+    rounds, ``EXACT_PRIOR_FRAMES``): e.g. the template's hip directions differ from a real
+    pelvis by tens of degrees, a few millimetres of systematic mismatch that a monocular
+    tracker turns into centimetres of depth (the body looks a little too big or too small).
 
     Parameters
     ----------
@@ -200,8 +211,8 @@ def retarget(
     skeleton : Skeleton, optional
         A canonical skeleton to use as is (e.g. the subject's from another trial); by default
         bone lengths and offsets are estimated from this motion.
-    refine_rounds : int
-        Rounds of alternating pose fit / offset re-estimation.
+    exact : bool
+        Offsets fitted to the data rather than kept near the template (see above).
 
     Raises
     ------
@@ -216,8 +227,9 @@ def retarget(
     stride = max(1, len(pts) // 100)
     sub = slice(None, None, stride)
     xs, _ = fit_pose_batch(skel, pts[sub], x0[sub])
-    for _ in range(refine_rounds if skeleton is None else 0):
-        skel = refine_offsets(skel, xs, pts[sub])
+    rounds, prior = (4, EXACT_PRIOR_FRAMES) if exact else (2, ANATOMICAL_PRIOR_FRAMES)
+    for _ in range(rounds if skeleton is None else 0):
+        skel = refine_offsets(skel, xs, pts[sub], prior)
         xs, _ = fit_pose_batch(skel, pts[sub], xs, iterations=15)
     nearest = np.minimum(np.round(np.arange(len(pts)) / stride).astype(int), len(xs) - 1)
     x = xs[nearest]
