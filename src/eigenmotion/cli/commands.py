@@ -106,7 +106,7 @@ def _learn(args) -> int:
         model, rep = learn(
             _sources(args.paths, args.activity), args.activity, n_samples=args.samples, variance=args.variance,
             n_components=args.components, progress=_progress("learning"), key_frames=_read_keys(args.keys),
-            native=args.native,
+            native=args.native, mirror=args.mirror,
         )  # fmt: skip
     for w in caught:
         print(f"warning: {w.message}", file=sys.stderr)
@@ -133,6 +133,7 @@ def register_learn(sub) -> None:
     p.add_argument("--samples", type=int, help="samples per motion N (default 33 cyclic, 200 acyclic)")
     p.add_argument("--keys", help='JSON of user key frames overriding detection: {"07_01": [[62, 129, 193]], ...}')
     p.add_argument("--native", action="store_true", help="learn on the files' own joint angles (one family)")
+    p.add_argument("--mirror", action="store_true", help="also learn from every trial mirrored left to right")
     p.set_defaults(run=_learn)
 
 
