@@ -89,3 +89,19 @@ def test_refinement_on_the_model_keeps_poses_on_the_model():
     refined = refine(tracker, [term], tracker.track([term], len(truth), 30.0), RefineOptions(residual_sd=None))
     np.testing.assert_allclose(refined.angles, model.pose(refined.mu, refined.alpha).pose, atol=1e-12)
     assert np.linalg.norm(refined.joints3d - truth, axis=-1).mean() < 0.02
+
+
+def test_long_sequences_are_refined_in_chunks_without_seams():
+    model, truth, cam, _, _ = _walk(n=60, off_model=0.08, seed=1)
+    term = JointProjectionTerm(cam, cam.project(truth), np.arange(19))
+    tracker = Tracker(model, options=TrackerOptions(components=None))
+    online = tracker.track([term], len(truth), 30.0)
+    whole = refine(tracker, [term], online)
+    chunked = refine(tracker, [term], online, RefineOptions(chunk_frames=20, chunk_overlap=6))
+    e_whole = np.linalg.norm(whole.joints3d - truth, axis=-1).mean()
+    e_chunked = np.linalg.norm(chunked.joints3d - truth, axis=-1).mean()
+    e_online = np.linalg.norm(online.joints3d - truth, axis=-1).mean()
+    assert e_chunked < 0.8 * e_online and e_chunked < 1.3 * e_whole
+    # no seams: the largest frame-to-frame joint step stays that of the whole-sequence solve
+    step = lambda r: np.linalg.norm(np.diff(r.joints3d, axis=0), axis=-1).max()  # noqa: E731
+    assert step(chunked) < 1.5 * step(whole)

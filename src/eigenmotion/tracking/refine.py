@@ -47,7 +47,10 @@ class RefineOptions:
     roles they have in :class:`TrackerOptions`, per frame. ``estimate_noise`` re-weights each
     observation term from the sliding window's residuals, never below ``noise_floor``.
     ``sigma_residual_accel`` (rad/s^2) asks the residual to change smoothly: a person's
-    departure from the model is smooth in time, observation noise is not.
+    departure from the model is smooth in time, observation noise is not. Sequences longer
+    than ``chunk_frames`` are refined in chunks that overlap by ``chunk_overlap`` frames; each
+    chunk starts from two frames of the previous one held fixed (the priors' history), so
+    time and memory grow linearly with the length (not in the global mode: one style).
     The values were chosen on the training walks (02_01, 06_01, 07_01, 08_01) only.
     """
 
@@ -60,6 +63,8 @@ class RefineOptions:
     estimate_noise: bool = True
     noise_floor: float = 0.3
     sigma_residual_accel: float | None = 10.0
+    chunk_frames: int = 400
+    chunk_overlap: int = 40
 
 
 def _difference_rows(n: int, width: int, offset: int, weight: NDArray, order: int):
@@ -101,10 +106,21 @@ class SequenceEnergy:
     mu_slice: slice
 
 
-def sequence_energy(tracker: Tracker, terms: Sequence, start: TrackResult, options: RefineOptions) -> SequenceEnergy:
-    """Assemble the energy :func:`refine` minimises, starting from a tracked sequence."""
+ANCHOR_WEIGHT = 1e4  # square-root weight holding a chunk's first frames at the previous chunk's values
+
+
+def sequence_energy(
+    tracker: Tracker, terms: Sequence, start: TrackResult, options: RefineOptions, first: int = 0,
+    last: int | None = None, anchor: int = 0, scales: Sequence[float] | None = None,
+    activity: NDArray | None = None,
+) -> SequenceEnergy:  # fmt: skip
+    """Assemble the energy :func:`refine` minimises over frames ``first..last-1`` of a tracked
+    sequence, starting from it (its joint-angle residual included); the first ``anchor``
+    frames are held at their start values. ``scales`` (per term) and ``activity`` (per frame
+    of the whole sequence) are computed from the whole sequence when not given."""
     o, to = options, tracker.opt
-    m, n, d = tracker.m, len(start.mu), tracker.skel.n_dofs
+    last = len(start.mu) if last is None else last
+    m, n, d = tracker.m, last - first, tracker.skel.n_dofs
     fps = start.fps
     n_alpha = m if o.global_style else n * m
     use_delta = o.residual_sd is not None
@@ -112,7 +128,11 @@ def sequence_energy(tracker: Tracker, terms: Sequence, start: TrackResult, optio
     o_g = o_mu + n
     o_d = o_g + 6 * n
     n_state = o_d + (n * d if use_delta else 0)
-    frames = np.arange(n)
+    frames = np.arange(first, last)
+    alpha0 = start.alpha[first:last].mean(0) if o.global_style else start.alpha[first:last].reshape(-1)
+    delta0 = start.angles[first:last] - tracker.model.pose(start.mu[first:last], start.alpha[first:last]).pose
+    s0 = np.concatenate([alpha0, start.mu[first:last], start.g[first:last].reshape(-1)]
+                        + ([delta0.reshape(-1)] if use_delta else []))  # fmt: skip
 
     # ---- linear priors: A s - b, assembled once
     w_mu, w_g, _ = tracker.frame_weights(fps)
@@ -132,7 +152,9 @@ def sequence_energy(tracker: Tracker, terms: Sequence, start: TrackResult, optio
         rate, sd_rate = tracker._cadence(fps)
         w = np.sqrt(to.cadence_prior) / sd_rate
         entries.append(_difference_rows(n, 1, o_mu, np.array([w]), 1))
-        rhs.append(w * rate * tracker.limb_activity(terms, n, fps)[1:])
+        if activity is None:
+            activity = tracker.limb_activity(terms, len(start.mu), fps)
+        rhs.append(w * rate * activity[first + 1 : last])
     if use_delta:
         assert o.residual_sd is not None
         entries.append((np.arange(n * d), o_d + np.arange(n * d), np.full(n * d, 1.0 / o.residual_sd), n * d))
@@ -140,6 +162,13 @@ def sequence_energy(tracker: Tracker, terms: Sequence, start: TrackResult, optio
         if o.sigma_residual_accel is not None:
             entries.append(_difference_rows(n, d, o_d, np.full(d, fps**2 / o.sigma_residual_accel), 2))
             rhs.append(np.zeros(entries[-1][3]))
+    if anchor > 0:
+        held = np.concatenate(
+            [np.arange(0 if o.global_style else m * anchor), o_mu + np.arange(anchor), o_g + np.arange(6 * anchor)]
+            + ([o_d + np.arange(d * anchor)] if use_delta else [])
+        ).astype(int)  # fmt: skip
+        entries.append((np.arange(len(held)), held, np.full(len(held), ANCHOR_WEIGHT), len(held)))
+        rhs.append(ANCHOR_WEIGHT * s0[held])
     rows, cols, vals, offset = [], [], [], 0
     for r_, c_, v_, count in entries:
         rows.append(r_ + offset)
@@ -149,8 +178,8 @@ def sequence_energy(tracker: Tracker, terms: Sequence, start: TrackResult, optio
     prior = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(offset, n_state))
     prior_b = np.concatenate(rhs)
 
-    start_pos = forward(tracker.skel, start.g[:, :3], start.g[:, 3:], start.angles)
-    scales = noise_scales(terms, frames, start_pos, o.noise_floor) if o.estimate_noise else [1.0] * len(terms)
+    if scales is None:
+        scales = whole_sequence_scales(tracker, terms, start, o)
     ratio = np.sqrt(to.obs_weight_ratio)
 
     def unpack(s: NDArray):
@@ -166,7 +195,7 @@ def sequence_energy(tracker: Tracker, terms: Sequence, start: TrackResult, optio
         """Row and column indices of a term's Jacobian entries (fixed for the whole solve)."""
         if n_r not in patterns:
             row = np.arange(n * n_r)
-            fr = np.repeat(frames, n_r)
+            fr = np.repeat(np.arange(n), n_r)
             a_cols = np.tile(np.arange(m), n * n_r) if o.global_style else (m * fr[:, None] + np.arange(m)).reshape(-1)
             r_parts = [np.repeat(row, m), row, np.repeat(row, 6)]
             c_parts = [a_cols, o_mu + fr, (o_g + 6 * fr[:, None] + np.arange(6)).reshape(-1)]
@@ -198,9 +227,15 @@ def sequence_energy(tracker: Tracker, terms: Sequence, start: TrackResult, optio
                 blocks.append(sp.csr_matrix((c * np.concatenate(parts), (ri, ci)), shape=(r.size, n_state)))
         return np.concatenate(res), (sp.vstack(blocks, format="csr") if with_jac else None)
 
-    alpha0 = start.alpha.mean(0) if o.global_style else start.alpha.reshape(-1)
-    s0 = np.concatenate([alpha0, start.mu, start.g.reshape(-1)] + ([np.zeros(n * d)] if use_delta else []))
     return SequenceEnergy(residuals, s0, unpack, slice(o_mu, o_g))
+
+
+def whole_sequence_scales(tracker: Tracker, terms: Sequence, start: TrackResult, options: RefineOptions) -> list[float]:
+    """Each term's noise scale (see :func:`noise_scales`) at the start, over all its frames."""
+    if not options.estimate_noise:
+        return [1.0] * len(terms)
+    pos = forward(tracker.skel, start.g[:, :3], start.g[:, 3:], start.angles)
+    return noise_scales(terms, np.arange(len(start.mu)), pos, options.noise_floor)
 
 
 def refine(
@@ -211,17 +246,41 @@ def refine(
     Returns a new :class:`TrackResult` (``angles`` include the residual); ``start`` is returned
     unchanged when the refinement fails to produce a finite solution.
     """
+    o = options
     n = len(start.mu)
-    energy = sequence_energy(tracker, terms, start, options)
-    sol = levenberg_marquardt(energy.fun, energy.s0, LMOptions(max_iterations=options.iterations))
-    if not np.all(np.isfinite(sol.x)):
-        return start
-    s = sol.x
-    if not tracker.model.cyclic:  # the acyclic phase lives in [0, 1]
-        s[energy.mu_slice] = np.clip(s[energy.mu_slice], 0.0, 1.0)
-    alpha, mu, g, _, angles = energy.unpack(s)
-    joints = forward(tracker.skel, g[:, :3], g[:, 3:], angles)
-    return replace(start, alpha=alpha, mu=mu, g=g, angles=angles, joints3d=joints, cost=np.full(n, sol.cost / n))
+    scales = whole_sequence_scales(tracker, terms, start, o)
+    activity = tracker.limb_activity(terms, n, start.fps) if tracker.model.cyclic else None
+    chunk = max(o.chunk_frames, 2 * o.chunk_overlap + 4)
+    current, first, cost = start, 0, 0.0
+    while True:
+        last = n if o.global_style or n - first <= chunk else first + chunk
+        anchor = 0 if first == 0 else 2
+        energy = sequence_energy(tracker, terms, current, o, first, last, anchor, scales, activity)
+        sol = levenberg_marquardt(energy.fun, energy.s0, LMOptions(max_iterations=o.iterations))
+        if not np.all(np.isfinite(sol.x)):
+            return start
+        s = sol.x
+        if not tracker.model.cyclic:  # the acyclic phase lives in [0, 1]
+            s[energy.mu_slice] = np.clip(s[energy.mu_slice], 0.0, 1.0)
+        alpha, mu, g, _, angles = energy.unpack(s)
+        part = slice(first, last)
+        current = replace(
+            current,
+            alpha=_put(current.alpha, part, alpha), mu=_put(current.mu, part, mu), g=_put(current.g, part, g),
+            angles=_put(current.angles, part, angles),
+        )  # fmt: skip
+        cost += sol.cost
+        if last == n:
+            break
+        first = last - o.chunk_overlap
+    joints = forward(tracker.skel, current.g[:, :3], current.g[:, 3:], current.angles)
+    return replace(current, joints3d=joints, cost=np.full(n, cost / n))
+
+
+def _put(whole: NDArray, part: slice, values: NDArray) -> NDArray:
+    out = whole.copy()
+    out[part] = values
+    return out
 
 
 def fit_global(tracker: Tracker, terms: Sequence, start: TrackResult, iterations: int = 15) -> TrackResult:
