@@ -46,7 +46,7 @@ class RefineOptions:
     m/s^2) can be asked for without lag. ``style_prior`` and ``sigma_alpha_rate`` play the
     roles they have in :class:`TrackerOptions`, per frame. ``estimate_noise`` re-weights each
     observation term from the sliding window's residuals, never below ``noise_floor``.
-    ``sigma_residual_accel`` (rad/s^2) asks the residual to change smoothly: a person's
+    ``iterations`` and ``tolerance`` (relative cost decrease) stop the LM. ``sigma_residual_accel`` (rad/s^2) asks the residual to change smoothly: a person's
     departure from the model is smooth in time, observation noise is not. Sequences longer
     than ``chunk_frames`` are refined in chunks that overlap by ``chunk_overlap`` frames; each
     chunk starts from two frames of the previous one held fixed (the priors' history), so
@@ -55,6 +55,7 @@ class RefineOptions:
     """
 
     iterations: int = 30
+    tolerance: float = 1e-5
     residual_sd: float | None = 0.05
     global_style: bool = False
     sigma_root_accel: float = 5.0
@@ -256,7 +257,7 @@ def refine(
         last = n if o.global_style or n - first <= chunk else first + chunk
         anchor = 0 if first == 0 else 2
         energy = sequence_energy(tracker, terms, current, o, first, last, anchor, scales, activity)
-        sol = levenberg_marquardt(energy.fun, energy.s0, LMOptions(max_iterations=o.iterations))
+        sol = levenberg_marquardt(energy.fun, energy.s0, LMOptions(max_iterations=o.iterations, tolerance=o.tolerance))
         if not np.all(np.isfinite(sol.x)):
             return start
         s = sol.x
