@@ -13,9 +13,12 @@ The residual lets the pose leave the model's subspace by about as much as a held
 person's poses do (the walk model's held-out reconstruction error is ~3.3 degrees per joint
 angle), so that the motion model acts as a prior rather than a hard constraint; it is also
 asked to be smooth in time (a second-difference prior). Because a residual can also fit
-observation noise, each term's weight is re-estimated from the
-sliding window's fit: an observation term whose whitened residuals have RMS s is
-down-weighted by 1 / max(s, noise_floor)^2 (the maximum-likelihood noise level).
+observation noise, each term's weight comes from the noise level of the fit: an observation
+term whose whitened residuals have RMS s is weighted by 1 / max(s, noise_floor)^2 (the
+maximum-likelihood noise level). The sliding window's residuals hold its misfit as well as
+the noise, so the refinement runs twice (``noise_rounds``), the second time with the level
+re-estimated from the first refined fit; noisy keypoints keep their level, clean ones are
+fitted more tightly (down to ``noise_floor``, 0.1 px).
 
 Every prior couples a frame with at most its two predecessors, so the Jacobian is sparse;
 its pattern is built once and only its values change between iterations.
@@ -45,7 +48,8 @@ class RefineOptions:
     loose root prior: with the future in view, a walking pelvis's real accelerations (a few
     m/s^2) can be asked for without lag. ``style_prior`` and ``sigma_alpha_rate`` play the
     roles they have in :class:`TrackerOptions`, per frame. ``estimate_noise`` re-weights each
-    observation term from the sliding window's residuals, never below ``noise_floor``.
+    observation term from the residuals of the previous fit (the window's, then each of
+    ``noise_rounds`` refinements'), never below ``noise_floor``.
     ``iterations`` and ``tolerance`` (relative cost decrease) stop the LM. ``sigma_residual_accel`` (rad/s^2) asks the residual to change smoothly: a person's
     departure from the model is smooth in time, observation noise is not. Sequences longer
     than ``chunk_frames`` are refined in chunks that overlap by ``chunk_overlap`` frames; each
@@ -62,7 +66,8 @@ class RefineOptions:
     style_prior: float = 0.3
     sigma_alpha_rate: float = 0.5
     estimate_noise: bool = True
-    noise_floor: float = 0.3
+    noise_floor: float = 0.1
+    noise_rounds: int = 2
     sigma_residual_accel: float | None = 10.0
     chunk_frames: int = 400
     chunk_overlap: int = 40
@@ -249,8 +254,22 @@ def refine(
     """
     o = options
     n = len(start.mu)
-    scales = whole_sequence_scales(tracker, terms, start, o)
     activity = tracker.limb_activity(terms, n, start.fps) if tracker.model.cyclic else None
+    current = start
+    for _ in range(max(1, o.noise_rounds) if o.estimate_noise else 1):
+        # the noise level is re-estimated from each round's fit: the window's residuals hold
+        # its misfit too, so the first estimate is an upper bound
+        scales = whole_sequence_scales(tracker, terms, current, o)
+        solved = _solve_chunks(tracker, terms, current, o, scales, activity)
+        if solved is None:
+            return start if current is start else current
+        current = solved
+    return current
+
+
+def _solve_chunks(tracker, terms, start: TrackResult, o: RefineOptions, scales, activity) -> TrackResult | None:
+    """One refinement of every frame, chunk by chunk; None when the solve is not finite."""
+    n = len(start.mu)
     chunk = max(o.chunk_frames, 2 * o.chunk_overlap + 4)
     current, first, cost = start, 0, 0.0
     while True:
@@ -259,7 +278,7 @@ def refine(
         energy = sequence_energy(tracker, terms, current, o, first, last, anchor, scales, activity)
         sol = levenberg_marquardt(energy.fun, energy.s0, LMOptions(max_iterations=o.iterations, tolerance=o.tolerance))
         if not np.all(np.isfinite(sol.x)):
-            return start
+            return None
         s = sol.x
         if not tracker.model.cyclic:  # the acyclic phase lives in [0, 1]
             s[energy.mu_slice] = np.clip(s[energy.mu_slice], 0.0, 1.0)
