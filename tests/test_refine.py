@@ -105,3 +105,24 @@ def test_long_sequences_are_refined_in_chunks_without_seams():
     # no seams: the largest frame-to-frame joint step stays that of the whole-sequence solve
     step = lambda r: np.linalg.norm(np.diff(r.joints3d, axis=0), axis=-1).max()  # noqa: E731
     assert step(chunked) < 1.5 * step(whole)
+
+
+def test_banded_solver_equals_a_dense_solve():
+    import scipy.sparse as sp
+
+    from eigenmotion.tracking.lm import banded_solver
+
+    rng = np.random.default_rng(5)
+    n_frames, p = 7, 4
+    order = rng.permutation(n_frames * p)  # unknowns stored out of frame order
+    dense = np.zeros((n_frames * p, n_frames * p))
+    for t in range(n_frames):  # frame t couples with t-1 and t-2
+        for k in range(max(0, t - 2), t + 1):
+            block = rng.normal(size=(p, p))
+            rows, cols = order[t * p : (t + 1) * p], order[k * p : (k + 1) * p]
+            dense[np.ix_(rows, cols)] += block
+            dense[np.ix_(cols, rows)] += block.T
+    dense += np.eye(len(dense)) * (np.abs(dense).sum(1).max() + 1.0)  # positive definite
+    b = rng.normal(size=len(dense))
+    x = banded_solver(order)(sp.csr_matrix(dense), b)
+    np.testing.assert_allclose(x, np.linalg.solve(dense, b), rtol=1e-10, atol=1e-12)

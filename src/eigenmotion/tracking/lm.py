@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
+from scipy.linalg import solveh_banded
 from scipy.sparse.linalg import spsolve
 
 
@@ -31,11 +32,15 @@ class LMResult:
 
 
 def levenberg_marquardt(
-    fun: Callable[[NDArray, bool], tuple[NDArray, NDArray | None]], x0: NDArray, options: LMOptions = LMOptions()
+    fun: Callable[[NDArray, bool], tuple[NDArray, NDArray | None]],
+    x0: NDArray,
+    options: LMOptions = LMOptions(),
+    solve: Callable[[sp.spmatrix, NDArray], NDArray] | None = None,
 ) -> LMResult:
     """Minimise ``|r(x)|^2``; ``fun(x, True)`` returns (r, J), ``fun(x, False)`` returns (r, None).
 
-    J may be a dense array or a scipy sparse matrix (then the normal equations are solved sparse).
+    J may be a dense array or a scipy sparse matrix (then the normal equations are solved
+    sparse, by ``solve(A, b)`` when given, e.g. :func:`banded_solver`, else by SuperLU).
     """
     x = np.array(x0, dtype=float)
     r, jac = fun(x, True)
@@ -53,9 +58,11 @@ def levenberg_marquardt(
         accepted = False
         for _ in range(8):
             try:
-                step = -(
-                    spsolve(h + lam * sp.diags(diag), g) if sparse else np.linalg.solve(h + lam * np.diag(diag), g)
-                )
+                if sparse:
+                    damped = h + lam * sp.diags(diag)
+                    step = -(solve(damped, g) if solve is not None else spsolve(damped, g))
+                else:
+                    step = -np.linalg.solve(h + lam * np.diag(diag), g)
             except np.linalg.LinAlgError:
                 lam *= 10.0
                 continue
@@ -78,3 +85,26 @@ def levenberg_marquardt(
         if decrease < options.tolerance:
             break
     return LMResult(x, cost, iterations, history)
+
+
+def banded_solver(order: NDArray) -> Callable[[sp.spmatrix, NDArray], NDArray]:
+    """A solver of symmetric positive-definite systems that are banded once their unknowns are
+    put in ``order`` (e.g. frame by frame, when every term couples a frame with a few
+    neighbours only): Cholesky of the band (LAPACK), far cheaper than a general sparse LU."""
+    order = np.asarray(order)
+    inverse = np.empty_like(order)
+    inverse[order] = np.arange(len(order))
+
+    def solve(a: sp.spmatrix, b: NDArray) -> NDArray:
+        coo = sp.coo_matrix(a)
+        coo.sum_duplicates()
+        i, j = inverse[coo.row], inverse[coo.col]
+        low = i >= j
+        i, j, v = i[low], j[low], coo.data[low]
+        band = int((i - j).max()) if len(i) else 0
+        ab = np.zeros((band + 1, a.shape[0]))
+        ab[i - j, j] = v
+        x = solveh_banded(ab, b[order], lower=True)
+        return x[inverse]
+
+    return solve

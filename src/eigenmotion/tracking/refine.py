@@ -34,7 +34,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from ..kinematics import forward, forward_with_jacobian
-from .lm import LMOptions, levenberg_marquardt
+from .lm import LMOptions, banded_solver, levenberg_marquardt
 from .window import Tracker, TrackResult
 
 
@@ -110,6 +110,7 @@ class SequenceEnergy:
     s0: NDArray
     unpack: Callable
     mu_slice: slice
+    frame_order: NDArray | None  # the unknowns frame by frame (banded normal equations); None: global style
 
 
 ANCHOR_WEIGHT = 1e4  # square-root weight holding a chunk's first frames at the previous chunk's values
@@ -233,7 +234,14 @@ def sequence_energy(
                 blocks.append(sp.csr_matrix((c * np.concatenate(parts), (ri, ci)), shape=(r.size, n_state)))
         return np.concatenate(res), (sp.vstack(blocks, format="csr") if with_jac else None)
 
-    return SequenceEnergy(residuals, s0, unpack, slice(o_mu, o_g))
+    order = None
+    if not o.global_style:  # per frame: alpha_t, mu_t, g_t, delta_t; every prior reaches two frames back
+        t = np.arange(n)[:, None]
+        blocks = [m * t + np.arange(m), o_mu + t, o_g + 6 * t + np.arange(6)]
+        if use_delta:
+            blocks.append(o_d + d * t + np.arange(d))
+        order = np.concatenate(blocks, axis=1).reshape(-1)
+    return SequenceEnergy(residuals, s0, unpack, slice(o_mu, o_g), order)
 
 
 def whole_sequence_scales(tracker: Tracker, terms: Sequence, start: TrackResult, options: RefineOptions) -> list[float]:
@@ -276,7 +284,9 @@ def _solve_chunks(tracker, terms, start: TrackResult, o: RefineOptions, scales, 
         last = n if o.global_style or n - first <= chunk else first + chunk
         anchor = 0 if first == 0 else 2
         energy = sequence_energy(tracker, terms, current, o, first, last, anchor, scales, activity)
-        sol = levenberg_marquardt(energy.fun, energy.s0, LMOptions(max_iterations=o.iterations, tolerance=o.tolerance))
+        solve = banded_solver(energy.frame_order) if energy.frame_order is not None else None
+        lm_options = LMOptions(max_iterations=o.iterations, tolerance=o.tolerance)
+        sol = levenberg_marquardt(energy.fun, energy.s0, lm_options, solve)
         if not np.all(np.isfinite(sol.x)):
             return None
         s = sol.x
