@@ -13,11 +13,14 @@ from ..cycles import CycleDetectionError, swing_key_frames
 from ..skeleton import Skeleton
 from .terms import JointProjectionTerm
 
+ACTIVITY_BASELINE_S = 0.25  # seconds over which the legs' image displacement is measured
+
 
 def limb_activity(skel: Skeleton, terms: Sequence, n_frames: int, fps: float) -> NDArray:
     """Per frame, how much the legs move in the images, 0 (standing) to 1 (walking or running).
 
-    The speed of the ankles relative to the hips, in body heights per second, smoothed over
+    The speed of the ankles relative to the hips, in body heights per second (from their
+    displacement over a quarter second, which keeps keypoint noise small), smoothed over
     half a second and divided by half its 80th percentile over the sequence, clipped to
     [0, 1]. The cadence prior expects the phase to advance at ``activity`` times the
     training rate, so that a subject standing still holds the phase instead of being
@@ -34,8 +37,11 @@ def limb_activity(skel: Skeleton, terms: Sequence, n_frames: int, fps: float) ->
         hips = 0.5 * (kp[:, cols["l_hip"]] + kp[:, cols["r_hip"]])
         rel = np.stack([kp[:, cols["l_ankle"]] - hips, kp[:, cols["r_ankle"]] - hips], axis=1)
         height = np.nanmedian(np.linalg.norm(kp[:, cols["l_ankle"]] - hips, axis=-1)) * 2.0
-        speed = np.linalg.norm(np.diff(rel, axis=0), axis=-1).mean(-1) * fps / max(height, 1.0)
-        speed = np.concatenate([speed[:1], speed])
+        # displacement over a quarter second: keypoint noise adds the same error to any
+        # difference, so a longer baseline keeps it small against the limbs' real motion
+        k = max(1, round(ACTIVITY_BASELINE_S * fps / 2))
+        padded = np.concatenate([np.repeat(rel[:1], k, axis=0), rel, np.repeat(rel[-1:], k, axis=0)])
+        speed = np.linalg.norm(padded[2 * k :] - padded[: -2 * k], axis=-1).mean(-1) * fps / (2 * k) / max(height, 1.0)
         ok = np.isfinite(speed)
         if ok.sum() < 3:
             break
