@@ -20,8 +20,9 @@ the noise, so the refinement runs twice (``noise_rounds``), the second time with
 re-estimated from the first refined fit; noisy keypoints keep their level, clean ones are
 fitted more tightly (down to ``noise_floor``, 0.1 px).
 
-Every prior couples a frame with at most its two predecessors, so the Jacobian is sparse;
-its pattern is built once and only its values change between iterations.
+Every prior couples a frame with at most its two predecessors, so the Jacobian is sparse
+(its pattern is built once) and, with the unknowns ordered frame by frame, the normal
+equations are banded: they are solved by a banded Cholesky factorisation.
 """
 
 from __future__ import annotations
@@ -49,9 +50,10 @@ class RefineOptions:
     m/s^2) can be asked for without lag. ``style_prior`` and ``sigma_alpha_rate`` play the
     roles they have in :class:`TrackerOptions`, per frame. ``estimate_noise`` re-weights each
     observation term from the residuals of the previous fit (the window's, then each of
-    ``noise_rounds`` refinements'), never below ``noise_floor``.
-    ``iterations`` and ``tolerance`` (relative cost decrease) stop the LM. ``sigma_residual_accel`` (rad/s^2) asks the residual to change smoothly: a person's
-    departure from the model is smooth in time, observation noise is not. Sequences longer
+    ``noise_rounds`` refinements'), never below ``noise_floor``. ``iterations`` and
+    ``tolerance`` (relative cost decrease) stop the LM. ``sigma_residual_accel`` (rad/s^2)
+    asks the residual to change smoothly: a person's departure from the model is smooth in
+    time, observation noise is not. Sequences longer
     than ``chunk_frames`` are refined in chunks that overlap by ``chunk_overlap`` frames; each
     chunk starts from two frames of the previous one held fixed (the priors' history), so
     time and memory grow linearly with the length (not in the global mode: one style).
