@@ -32,10 +32,13 @@ def main() -> None:
     ap.add_argument("--json")
     ap.add_argument("--every", type=int, default=1)
     ap.add_argument("--loso", action="store_true", help="also leave each walking subject out in turn")
+    ap.add_argument("--mirror", action="store_true", help="learn the walk models with mirrored trials too")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     t0 = time.perf_counter()
-    model, rep = learn([t.path for t in data.select("walk") if t.subject not in {"35", "10"}], "walk")
+    model, rep = learn(
+        [t.path for t in data.select("walk") if t.subject not in {"35", "10"}], "walk", mirror=args.mirror
+    )
     print(
         f"walk model: {len(rep.segments)} cycles, m={model.n_components}, learned in {time.perf_counter() - t0:.1f} s"
     )
@@ -74,7 +77,7 @@ def main() -> None:
         subjects = sorted({t.subject for t in data.select("walk")})
         loso = {}
         for subject in subjects:
-            fold, _ = learn([t.path for t in data.select("walk") if t.subject != subject], "walk")
+            fold, _ = learn([t.path for t in data.select("walk") if t.subject != subject], "walk", mirror=args.mirror)
             trial = data.select("walk", subjects={subject})[0]
             online, _ = evaluate_sequence(fold, trial.path, TrackerOptions(), every=args.every, refinement=None)
             res, _ = evaluate_sequence(fold, trial.path, TrackerOptions(), every=args.every)
