@@ -211,7 +211,9 @@ def _evaluate(args) -> int:
 
 
 def _refinement(args) -> RefineOptions | None:
-    return None if args.online else RefineOptions(residual_sd=None if args.on_model else RefineOptions().residual_sd)
+    if args.online:
+        return None
+    return RefineOptions(residual_sd=None) if args.on_model else RefineOptions()
 
 
 def _add_tracking_options(p) -> None:
@@ -273,7 +275,7 @@ def _track(args) -> int:
         if info["frames"] != len(kp.points):
             print(f"warning: {info['frames']} frames in {args.video} for {len(kp.points)} keypoint frames",
                   file=sys.stderr)  # fmt: skip
-        fps = fps or info["fps"] or 30.0
+        fps = fps or info["fps"]
     fps = fps or 30.0
     result = tracker.track([term], len(kp.points), fps, progress=_progress("tracking"))
     if (refinement := _refinement(args)) is not None:

@@ -126,6 +126,11 @@ def prepare_trial(path: Path | Motion, native: bool = False) -> PreparedTrial:
     return PreparedTrial(res.motion, res.family, res.mean_error_mm, trimmed)
 
 
+def _detect(motion: Motion, cyclic: bool) -> list[Cycle]:
+    """The cycles (cyclic) or the one swing (acyclic) found in a motion."""
+    return detect_cycles(motion) if cyclic else [detect_swing(motion)]
+
+
 def _given_cuts(keys: list, trimmed: int, cyclic: bool, n_frames: int, where: str) -> list[Cycle]:
     cuts = []
     for k in keys:
@@ -208,7 +213,7 @@ def learn(
             if key_frames and trial in key_frames:
                 cuts = _given_cuts(key_frames[trial], prep.trimmed, cyc, len(canon), trial)
             else:
-                cuts = detect_cycles(canon) if cyc else [detect_swing(canon)]
+                cuts = _detect(canon, cyc)
             if native and prepared and (canon.skeleton.names != prepared[0][2].skeleton.names
                                         or canon.skeleton.joint_axes != prepared[0][2].skeleton.joint_axes):  # fmt: skip
                 raise MotionFileError("native learning needs one skeleton layout; this trial's differs", trial)
@@ -222,7 +227,7 @@ def learn(
         if mirror and not native:
             flipped = mirror_motion(canon)
             try:  # the mirror's cycles are its own: the other foot leads
-                flip_cuts = detect_cycles(flipped) if cyc else [detect_swing(flipped)]
+                flip_cuts = _detect(flipped, cyc)
             except CycleDetectionError as exc:
                 report.skipped.append((f"{trial} (mirrored)", str(exc)))
                 continue
@@ -236,12 +241,12 @@ def learn(
             np.subtract(c.keys, c.keys[0]) / (c.keys[-1] - c.keys[0]) for *_, cuts, _ in prepared for c in cuts
         ]
         key_phases = np.mean(fractions, axis=0).tolist() if fractions else []
-    for label, f, canon, family, cuts, flipped in prepared:
+    for label, f, canon, family, cuts, mirrored in prepared:
         for c in cuts:
             angles, rv = normalise(canon, c, key_phases, s, cyc)
             report.segments.append(
                 Segment(trial_name(f), subject_of(f), family, label, c.keys, angles, rv,
-                        (c.keys[-1] - c.keys[0]) / canon.fps, flipped)
+                        (c.keys[-1] - c.keys[0]) / canon.fps, mirrored)
             )  # fmt: skip
     if len(report.segments) < 2:
         raise ValueError(

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..skeleton import Skeleton
+from ..motion import Motion
+from ..skeleton import Skeleton, n_axes_dofs
 
 # name, parent, rest direction (unit after normalising), rotation channels, default length (m)
 _LAYOUT: list[tuple[str, str | None, tuple[float, float, float], str, float]] = [
@@ -56,7 +57,7 @@ def canonical_skeleton(lengths: np.ndarray | None = None) -> Skeleton:
         raise ValueError("bone lengths must be positive and finite")
     limits = []
     for name, axes in zip(CANONICAL_JOINTS[1:], AXES[1:], strict=True):
-        n = 3 if axes == "v" else len(axes)
+        n = n_axes_dofs(axes)
         limits.extend([HINGE_LIMITS.get(name, (-np.inf, np.inf))] * n)
     return Skeleton(
         names=CANONICAL_JOINTS,
@@ -82,11 +83,10 @@ def _mirror_plan(skeleton) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     names = list(skeleton.names)
     partner = np.array([names.index("r_" + n[2:]) if n.startswith("l_") else
                         names.index("l_" + n[2:]) if n.startswith("r_") else i for i, n in enumerate(names)])  # fmt: skip
-    starts = np.concatenate([[0], np.cumsum([_n_dofs(a) for a in skeleton.joint_axes[1:]])])
     source, sign = [], []
     for j in range(1, len(names)):
         axes, k = skeleton.joint_axes[j], partner[j]
-        first = starts[k - 1]
+        first = skeleton.dof_start[k]
         if axes == "v":  # reflecting x: the rotation vector (vx, vy, vz) becomes (vx, -vy, -vz)
             source += [first, first + 1, first + 2]
             sign += [1.0, -1.0, -1.0]
@@ -96,18 +96,11 @@ def _mirror_plan(skeleton) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.array(source, int), np.array(sign), partner
 
 
-def _n_dofs(axes: str) -> int:
-    return 3 if axes == "v" else len(axes)
-
-
-def mirror_motion(motion):
+def mirror_motion(motion: Motion) -> Motion:
     """The motion reflected through the body's sagittal plane (world x -> -x), left and right
     traded: what the same person would do with the other foot leading. Its joint positions are
     exactly the original's reflected, with each l_/r_ pair swapped (on the mirrored skeleton:
     offsets reflected and traded too). Canonical skeletons only."""
-    from ..motion import Motion
-    from ..skeleton import Skeleton
-
     skel = motion.skeleton
     if skel.family != "canonical":
         raise ValueError("mirroring needs a motion on the canonical body model (retarget it first)")
