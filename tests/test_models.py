@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import warnings
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -117,10 +118,26 @@ def test_learn_on_real_walks(walk_model):
         assert max(errs) < 15.0  # mm
 
 
+def test_learned_foot_contact_is_a_gait(walk_model):
+    """Cycles start at left heel strike: the left foot is planted in the first part of the
+    cycle and swings in the second half, the right foot the other way round; every foot point
+    is planted for a good part (but not all) of the cycle."""
+    model, _ = walk_model
+    mu = np.linspace(0.0, 1.0, 64, endpoint=False)
+    p = model.contact_probability(mu)  # l_ankle, l_toe, r_ankle, r_toe
+    assert p.shape == (64, 4) and np.all((p >= 0) & (p <= 1))
+    early, late = (mu > 0.1) & (mu < 0.35), (mu > 0.6) & (mu < 0.85)
+    assert p[early, 0].mean() > 0.7 and p[late, 0].mean() < 0.1
+    assert p[late, 2].mean() > 0.7 and p[early, 2].mean() < 0.1
+    assert np.all((p.mean(0) > 0.2) & (p.mean(0) < 0.8))
+    np.testing.assert_allclose(model.contact_probability(mu + 1.0), p)  # periodic
+
+
 def test_model_file_round_trip(tmp_path, walk_model):
     model, _ = walk_model
     path = model.save(tmp_path / "walk.npz")
     back = MotionModel.load(path)
+    np.testing.assert_array_equal(back.contact, model.contact)
     np.testing.assert_array_equal(back.pca.components_, model.pca.components_)
     assert back.training == model.training and back.activity == "walk"
     np.testing.assert_allclose(back.pose([0.3], np.ones(model.n_components)).pose,
@@ -234,3 +251,11 @@ def test_learning_with_mirrors_doubles_the_cycles(walk_model):
     assert sum(flags) >= 0.8 * len(report.segments) and len(flags) - sum(flags) == len(report.segments)
     # each mirrored cycle keeps its trial's name, so leaving a trial out leaves its mirror out
     assert {t["trial"] for t in mirrored.training} == {t["trial"] for t in model.training}
+
+
+def test_model_file_with_a_malformed_contact_field(tmp_path, walk_model):
+    model, _ = walk_model
+    bad = replace(model, contact=model.contact[:, :5])
+    path = bad.save(tmp_path / "bad.npz")
+    with pytest.raises(MotionFileError, match="contact"):
+        MotionModel.load(path)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -12,9 +14,19 @@ from eigenmotion.tracking.refine import noise_scales, sequence_energy
 from tests.test_tracking import toy_model
 
 
-def _walk(n=24, fps=30.0, off_model=0.0, seed=0):
+def _with_contact(model):
+    """The toy model with a foot contact: the left foot planted in the first half of the
+    cycle, the right one in the second (toy values, smooth edges)."""
+    mu = np.arange(model.n_samples) / model.n_samples
+    left = np.clip(1.5 - 6 * np.abs(mu - 0.25), 0, 1)
+    right = np.clip(1.5 - 6 * np.abs(mu - 0.75), 0, 1)
+    contact = np.stack([left, left, right, right], axis=1)
+    return replace(model, contact=np.broadcast_to(contact, (3, *contact.shape)).copy())
+
+
+def _walk(n=24, fps=30.0, off_model=0.0, seed=0, contact=False):
     """A model motion walking across a side camera, optionally pushed off the model's subspace."""
-    model = toy_model()
+    model = _with_contact(toy_model()) if contact else toy_model()
     skel = model.skeleton
     mu = 0.15 + np.arange(n) / fps
     g = np.zeros((n, 6))
@@ -31,9 +43,13 @@ def _walk(n=24, fps=30.0, off_model=0.0, seed=0):
     return model, truth, cam, mu, g
 
 
-@pytest.mark.parametrize("options", [RefineOptions(), RefineOptions(global_style=True, residual_sd=None)])
-def test_sequence_energy_jacobian_matches_finite_differences(options):
-    model, truth, cam, mu, g = _walk(n=8)
+@pytest.mark.parametrize(
+    "options, contact",
+    [(RefineOptions(), True), (RefineOptions(sigma_contact_speed=None), False),
+     (RefineOptions(global_style=True, residual_sd=None), True)],
+)  # fmt: skip
+def test_sequence_energy_jacobian_matches_finite_differences(options, contact):
+    model, truth, cam, mu, g = _walk(n=8, contact=contact)
     kp = cam.project(truth) + np.random.default_rng(2).normal(size=(8, 19, 2))
     kp[3, 5] = np.nan
     term = JointProjectionTerm(cam, kp, np.arange(19))
@@ -126,3 +142,24 @@ def test_banded_solver_equals_a_dense_solve():
     b = rng.normal(size=len(dense))
     x = banded_solver(order)(sp.csr_matrix(dense), b)
     np.testing.assert_allclose(x, np.linalg.solve(dense, b), rtol=1e-10, atol=1e-12)
+
+
+def test_contact_prior_keeps_planted_feet_still():
+    """With noisy 2D, a strong contact prior makes the feet nearly still where the model says
+    they are planted; without it they jitter with the noise."""
+    model, truth, cam, mu, g = _walk(n=30, contact=True)
+    kp = cam.project(truth) + np.random.default_rng(5).normal(size=truth.shape[:2] + (2,)) * 2.0
+    term = JointProjectionTerm(cam, kp, np.arange(19))
+    tracker = Tracker(model, options=TrackerOptions(components=None))
+    online = tracker.track([term], len(truth), 30.0, mu0=mu, g0=g)
+    feet = [tracker.skel.index(j) for j in ("l_ankle", "l_toe", "r_ankle", "r_toe")]
+
+    def planted_speed(res):
+        p = model.contact_probability(res.mu)
+        planted = np.minimum(p[1:], p[:-1]) > 0.99
+        v = np.linalg.norm(np.diff(res.joints3d[:, feet], axis=0), axis=-1) * 30.0
+        return v[planted].mean()
+
+    free = refine(tracker, [term], online, RefineOptions(sigma_contact_speed=None))
+    held = refine(tracker, [term], online, RefineOptions(sigma_contact_speed=0.01))
+    assert planted_speed(held) < 0.3 * planted_speed(free)

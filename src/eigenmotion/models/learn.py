@@ -18,7 +18,15 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from ..cycles import Cycle, CycleDetectionError, detect_cycles, detect_swing, resample_angles, warp_times
+from ..cycles import (
+    Cycle,
+    CycleDetectionError,
+    detect_cycles,
+    detect_swing,
+    foot_contact,
+    resample_angles,
+    warp_times,
+)
 from ..errors import MotionFileError
 from ..io import find_motion_files, load_motion
 from ..motion import Motion
@@ -67,6 +75,7 @@ class Segment:
     root_velocity: NDArray  # (S, 4)
     duration: float
     mirrored: bool = False
+    contact: NDArray | None = None  # (S, 4) fraction of each foot point's contact at each sample
 
 
 @dataclass
@@ -89,8 +98,10 @@ def root_velocity(motion: Motion) -> NDArray:
     return np.stack([fwd, lat, v[:, 1], np.gradient(yaw) * motion.fps], axis=1)
 
 
-def normalise(motion: Motion, cycle: Cycle, key_phases: Sequence[float], n_samples: int, cyclic: bool):
-    """Angles (S, D) and root velocity (S, 4) of one cycle / swing at the model's sample phases."""
+def normalise(motion: Motion, cycle: Cycle, key_phases: Sequence[float], n_samples: int, cyclic: bool,
+              contact: NDArray | None = None):  # fmt: skip
+    """Angles (S, D), root velocity (S, 4) and, given per-frame ``contact`` (T, 4), the contact
+    fraction (S, 4, else None) of one cycle / swing at the model's sample phases."""
     mu = sample_phases(n_samples, cyclic)
     phases = np.asarray(cycle.phases or key_phases, float)
     if cyclic and phases[0] > 0:
@@ -99,7 +110,11 @@ def normalise(motion: Motion, cycle: Cycle, key_phases: Sequence[float], n_sampl
     angles = resample_angles(motion.skeleton, motion.angles, times)
     vel = root_velocity(motion)
     rv = np.stack([np.interp(times, np.arange(len(vel)), vel[:, c]) for c in range(4)], axis=1)
-    return angles, rv
+    if contact is None:
+        return angles, rv, None
+    frames = np.arange(len(contact))
+    fraction = np.stack([np.interp(times, frames, contact[:, c].astype(float)) for c in range(contact.shape[1])], 1)
+    return angles, rv, fraction
 
 
 @dataclass
@@ -242,11 +257,12 @@ def learn(
         ]
         key_phases = np.mean(fractions, axis=0).tolist() if fractions else []
     for label, f, canon, family, cuts, mirrored in prepared:
+        contact = None if native else foot_contact(canon)
         for c in cuts:
-            angles, rv = normalise(canon, c, key_phases, s, cyc)
+            angles, rv, fraction = normalise(canon, c, key_phases, s, cyc, contact)
             report.segments.append(
                 Segment(trial_name(f), subject_of(f), family, label, c.keys, angles, rv,
-                        (c.keys[-1] - c.keys[0]) / canon.fps, mirrored)
+                        (c.keys[-1] - c.keys[0]) / canon.fps, mirrored, fraction)
             )  # fmt: skip
     if len(report.segments) < 2:
         raise ValueError(
@@ -273,6 +289,7 @@ def learn(
         root_velocity=np.stack([g.root_velocity for g in report.segments]),
         durations=np.array([g.duration for g in report.segments]),
         training_motions=data,
+        contact=None if native else np.stack([g.contact for g in report.segments if g.contact is not None]),
     )
     report.seconds = time.perf_counter() - started
     return model, report

@@ -36,6 +36,9 @@ class MotionModel:
     root_velocity : ndarray (M, S, 4) or None
         Optional per-sample root velocity of each training motion (forward, lateral, up in
         m/s in the heading frame, and heading rate in rad/s).
+    contact : ndarray (M, S, 4) or None
+        Per-sample foot contact of each training motion (fraction in [0, 1]) for the points
+        :data:`eigenmotion.cycles.CONTACT_POINTS` (left ankle, left toe, right ankle, right toe).
     """
 
     pca: PCAMotionModel
@@ -46,6 +49,7 @@ class MotionModel:
     root_velocity: NDArray | None = None
     durations: NDArray | None = None
     training_motions: NDArray | None = None  # (M, S, D) the aligned training motions
+    contact: NDArray | None = None
 
     @property
     def canonical(self) -> bool:
@@ -80,6 +84,24 @@ class MotionModel:
     def pose(self, mu, alpha) -> PoseEval:
         """psi(mu, alpha): joint angles (F, D) with derivatives in alpha and mu."""
         return self.pca.pose(mu, alpha)
+
+    def contact_probability(self, mu: NDArray) -> NDArray | None:
+        """(F, 4) probability that each foot point is planted at phases ``mu`` (the training
+        motions' contact fraction, interpolated linearly; periodic for cyclic models), or None
+        when the model holds no contact."""
+        if self.contact is None:
+            return None
+        mean = self.contact.mean(axis=0)  # (S, 4)
+        mu = np.atleast_1d(np.asarray(mu, float))
+        if self.cyclic:
+            x = self.n_samples * np.mod(mu, 1.0)
+            i = np.floor(x).astype(int) % self.n_samples
+            w = (x - np.floor(x))[:, None]
+            return (1 - w) * mean[i] + w * mean[(i + 1) % self.n_samples]
+        x = np.clip(mu, 0.0, 1.0) * (self.n_samples - 1)
+        i = np.minimum(np.floor(x).astype(int), self.n_samples - 2)
+        w = (x - i)[:, None]
+        return (1 - w) * mean[i] + w * mean[i + 1]
 
     def sample_phases(self) -> NDArray:
         return sample_phases(self.n_samples, self.cyclic)
@@ -147,6 +169,8 @@ class MotionModel:
             arrays["durations"] = self.durations
         if self.training_motions is not None:
             arrays["training_motions"] = self.training_motions
+        if self.contact is not None:
+            arrays["contact"] = self.contact
         tmp = p.with_name(p.name + ".tmp.npz")
         np.savez_compressed(tmp, meta=np.array(json.dumps(meta)), **arrays)
         tmp.replace(p)
@@ -178,6 +202,11 @@ class MotionModel:
             raise MotionFileError(f"model skeleton is malformed ({exc})", p) from exc
         if skel.n_dofs != arrays["mean"].shape[-1]:
             raise MotionFileError("model skeleton and eigen-motions disagree on the number of joint angles", p)
+        contact = arrays.get("contact")
+        if contact is not None and (contact.ndim != 3 or contact.shape[1:] != (arrays["mean"].shape[0], 4)
+                                    or not np.all(np.isfinite(contact))):  # fmt: skip
+            raise MotionFileError(f"model field 'contact' must be finite, (M, {arrays['mean'].shape[0]}, 4); "
+                                  f"got shape {contact.shape}", p)  # fmt: skip
         pca = PCAMotionModel.from_arrays(
             arrays["mean"], arrays["components"], arrays["eigenvalues"], meta["cyclic"],
             arrays["training_alpha"], int(meta["n_components"]),
@@ -191,4 +220,5 @@ class MotionModel:
             root_velocity=arrays.get("root_velocity"),
             durations=arrays.get("durations"),
             training_motions=arrays.get("training_motions"),
+            contact=contact,
         )

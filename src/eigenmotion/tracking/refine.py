@@ -34,6 +34,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
+from ..cycles import CONTACT_POINTS
 from ..kinematics import forward, forward_with_jacobian
 from .lm import LMOptions, banded_solver, levenberg_marquardt
 from .window import Tracker, TrackResult
@@ -71,6 +72,7 @@ class RefineOptions:
     noise_floor: float = 0.1
     noise_rounds: int = 2
     sigma_residual_accel: float | None = 10.0
+    sigma_contact_speed: float | None = 0.2
     chunk_frames: int = 400
     chunk_overlap: int = 40
 
@@ -198,21 +200,40 @@ def sequence_energy(
         angles = pe.pose + s[o_d:].reshape(n, d) if use_delta else pe.pose
         return alpha, mu, g, pe, angles
 
-    patterns: dict[int, tuple[NDArray, NDArray]] = {}
+    # the state columns of each frame: alpha_t (or the shared alpha), mu_t, g_t, delta_t
+    t_ = np.arange(n)[:, None]
+    col_blocks = [np.broadcast_to(np.arange(m), (n, m)) if o.global_style else m * t_ + np.arange(m), o_mu + t_,
+                  o_g + 6 * t_ + np.arange(6)]  # fmt: skip
+    if use_delta:
+        col_blocks.append(o_d + d * t_ + np.arange(d))
+    frame_cols = np.concatenate(col_blocks, axis=1)  # (n, P)
+    n_p = frame_cols.shape[1]
 
-    def pattern(n_r: int) -> tuple[NDArray, NDArray]:
-        """Row and column indices of a term's Jacobian entries (fixed for the whole solve)."""
-        if n_r not in patterns:
-            row = np.arange(n * n_r)
-            fr = np.repeat(np.arange(n), n_r)
-            a_cols = np.tile(np.arange(m), n * n_r) if o.global_style else (m * fr[:, None] + np.arange(m)).reshape(-1)
-            r_parts = [np.repeat(row, m), row, np.repeat(row, 6)]
-            c_parts = [a_cols, o_mu + fr, (o_g + 6 * fr[:, None] + np.arange(6)).reshape(-1)]
-            if use_delta:
-                r_parts.append(np.repeat(row, d))
-                c_parts.append((o_d + d * fr[:, None] + np.arange(d)).reshape(-1))
-            patterns[n_r] = (np.concatenate(r_parts), np.concatenate(c_parts))
-        return patterns[n_r]
+    def chain(jp: NDArray, pe) -> NDArray:
+        """Per-frame derivatives (n, R, 6 + D) w.r.t. the pose -> w.r.t. the frame's state (n, R, P)."""
+        jt = jp[..., 6:]
+        parts = [jt @ pe.d_alpha, np.einsum("fnd,fd->fn", jt, pe.d_mu)[..., None], jp[..., :6]]
+        return np.concatenate(parts + ([jt] if use_delta else []), axis=-1)
+
+    def block(values: NDArray, cols: NDArray) -> sp.csr_matrix:
+        """Rows of ``values`` (n', R, P) on the state columns ``cols`` (n', P) of their frames."""
+        n_rows = values.shape[0] * values.shape[1]
+        ri = np.repeat(np.arange(n_rows), n_p)
+        ci = np.broadcast_to(cols[:, None, :], values.shape).reshape(-1)
+        return sp.csr_matrix((values.reshape(-1), (ri, ci)), shape=(n_rows, n_state))
+
+    # a planted foot does not slide: sqrt(p) * (x_t - x_{t-1}) / (sigma dt), p = the model's
+    # contact probability at the start's phases (held fixed during the solve)
+    contact = None
+    if o.sigma_contact_speed is not None and n > 1:
+        prob = tracker.model.contact_probability(start.mu[first:last])
+        if prob is not None and activity is not None:  # legs still in the images: both feet planted
+            still = 1.0 - activity[first:last, None]
+            prob = still + (1.0 - still) * prob
+        if prob is not None:
+            pts = np.array([tracker.skel.index(j) for j in CONTACT_POINTS])
+            w_c = np.sqrt(np.minimum(prob[1:], prob[:-1])) * fps / o.sigma_contact_speed  # (n - 1, 4)
+            contact = (pts, np.repeat(w_c, 3, axis=1))
 
     def residuals(s: NDArray, with_jac: bool):
         _, _, g, pe, angles = unpack(s)
@@ -227,22 +248,21 @@ def sequence_energy(
             c = ratio * scale
             res.append(c * r.reshape(-1))
             if with_jac:
-                jt = jp[..., 6:]  # (n, n_r, D)
-                parts = [(jt @ pe.d_alpha).reshape(-1), np.einsum("fnd,fd->fn", jt, pe.d_mu).reshape(-1),
-                         jp[..., :6].reshape(-1)]  # fmt: skip
-                if use_delta:
-                    parts.append(jt.reshape(-1))
-                ri, ci = pattern(r.shape[1])
-                blocks.append(sp.csr_matrix((c * np.concatenate(parts), (ri, ci)), shape=(r.size, n_state)))
+                blocks.append(block(c * chain(jp, pe), frame_cols))
+        if contact is not None:
+            pts, w = contact
+            x = pos[:, pts].reshape(n, -1)
+            res.append((w * (x[1:] - x[:-1])).reshape(-1))
+            if with_jac:
+                assert jac is not None
+                jc = chain(jac[:, pts].reshape(n, len(pts) * 3, -1), pe)
+                blocks.append(
+                    block(jc[1:] * w[..., None], frame_cols[1:]) - block(jc[:-1] * w[..., None], frame_cols[:-1])
+                )
         return np.concatenate(res), (sp.vstack(blocks, format="csr") if with_jac else None)
 
-    order = None
-    if not o.global_style:  # per frame: alpha_t, mu_t, g_t, delta_t; every prior reaches two frames back
-        t = np.arange(n)[:, None]
-        blocks = [m * t + np.arange(m), o_mu + t, o_g + 6 * t + np.arange(6)]
-        if use_delta:
-            blocks.append(o_d + d * t + np.arange(d))
-        order = np.concatenate(blocks, axis=1).reshape(-1)
+    # per frame: alpha_t, mu_t, g_t, delta_t; every prior reaches two frames back
+    order = None if o.global_style else frame_cols.reshape(-1)
     return SequenceEnergy(residuals, s0, unpack, slice(o_mu, o_g), order)
 
 
