@@ -10,7 +10,7 @@ import pytest
 from eigenmotion.cameras import Camera
 from eigenmotion.kinematics import forward
 from eigenmotion.tracking import JointProjectionTerm, RefineOptions, Tracker, TrackerOptions, refine
-from eigenmotion.tracking.refine import noise_scales, sequence_energy
+from eigenmotion.tracking.refine import contact_gate, noise_scales, sequence_energy
 from tests.test_tracking import toy_model
 
 
@@ -161,5 +161,24 @@ def test_contact_prior_keeps_planted_feet_still():
         return v[planted].mean()
 
     free = refine(tracker, [term], online, RefineOptions(sigma_contact_speed=None))
-    held = refine(tracker, [term], online, RefineOptions(sigma_contact_speed=0.01))
+    # the toy's feet do move at "planted" phases: the gate must not release them here
+    held = refine(tracker, [term], online, RefineOptions(sigma_contact_speed=0.01, contact_release=(1e3, 2e3)))
     assert planted_speed(held) < 0.3 * planted_speed(free)
+
+
+def test_contact_gate_releases_feet_the_images_show_moving():
+    """The gate is 1 for a foot point still in the image, 0 for one moving at walking-swing
+    speed (3 m/s at the depth of the body), and 1 where the point is not observed."""
+    model, truth, cam, mu, g = _walk(n=30, contact=True)
+    tracker = Tracker(model, options=TrackerOptions(components=None))
+    kp = cam.project(truth)
+    la, ra = tracker.skel.index("l_ankle"), tracker.skel.index("r_ankle")
+    kp[:, la] = kp[0, la]  # the left ankle still
+    depth = cam.to_camera(truth[:, ra])[:, 2].mean()
+    kp[:, ra] = kp[0, ra] + np.arange(30)[:, None] * [3.0 / 30.0 * cam.K[0, 0] / depth, 0.0]  # 3 m/s
+    kp[:, tracker.skel.index("l_toe")] = np.nan
+    term = JointProjectionTerm(cam, kp, np.arange(19))
+    start = replace(tracker.track([term], 30, 30.0, mu0=mu, g0=g), joints3d=truth)  # depths: the true ones
+    gate = contact_gate(tracker, [term], start, RefineOptions())
+    inner = slice(5, -5)  # the quarter-second baseline is shortened at the ends
+    assert np.all(gate[:, 0] == 1.0) and np.all(gate[inner, 2] == 0.0) and np.all(gate[:, 1] == 1.0)

@@ -1,5 +1,5 @@
 """Cues read off the observations before and during tracking: where the subject is, how much
-the legs move, and where a golf swing's key postures are."""
+the legs move, how fast each foot moves, and where a golf swing's key postures are."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import uniform_filter1d
 
-from ..cycles import CycleDetectionError, swing_key_frames
+from ..cycles import CONTACT_POINTS, CycleDetectionError, swing_key_frames
 from ..skeleton import Skeleton
-from .terms import JointProjectionTerm
+from .terms import Joint3DTerm, JointProjectionTerm
 
 ACTIVITY_BASELINE_S = 0.25  # seconds over which the legs' image displacement is measured
 
@@ -39,9 +39,7 @@ def limb_activity(skel: Skeleton, terms: Sequence, n_frames: int, fps: float) ->
         height = np.nanmedian(np.linalg.norm(kp[:, cols["l_ankle"]] - hips, axis=-1)) * 2.0
         # displacement over a quarter second: keypoint noise adds the same error to any
         # difference, so a longer baseline keeps it small against the limbs' real motion
-        k = max(1, round(ACTIVITY_BASELINE_S * fps / 2))
-        padded = np.concatenate([np.repeat(rel[:1], k, axis=0), rel, np.repeat(rel[-1:], k, axis=0)])
-        speed = np.linalg.norm(padded[2 * k :] - padded[: -2 * k], axis=-1).mean(-1) * fps / (2 * k) / max(height, 1.0)
+        speed = _displacement_rate(rel, fps).mean(-1) / max(height, 1.0)
         ok = np.isfinite(speed)
         if ok.sum() < 3:
             break
@@ -50,6 +48,40 @@ def limb_activity(skel: Skeleton, terms: Sequence, n_frames: int, fps: float) ->
         ref = 0.5 * np.percentile(smooth, 80)
         return np.clip(smooth / ref, 0.0, 1.0) if ref > 0 else np.ones(n_frames)
     return np.ones(n_frames)
+
+
+def _displacement_rate(x: NDArray, fps: float) -> NDArray:
+    """|x(t + k) - x(t - k)| / (2k / fps) for tracks (T, ..., c), k frames = half the activity
+    baseline; ends padded with the first / last value; NaN where either end is missing."""
+    k = max(1, round(ACTIVITY_BASELINE_S * fps / 2))
+    padded = np.concatenate([np.repeat(x[:1], k, axis=0), x, np.repeat(x[-1:], k, axis=0)])
+    return np.linalg.norm(padded[2 * k :] - padded[: -2 * k], axis=-1) * fps / (2 * k)
+
+
+def foot_speed(skel: Skeleton, terms: Sequence, joints3d: NDArray, fps: float) -> NDArray:
+    """(T, 4) speed (m/s) of each of :data:`CONTACT_POINTS` as the observations show it.
+
+    2D keypoints: the point's image displacement over the activity baseline (a quarter
+    second), turned into metres at the depth of ``joints3d`` (a tracked estimate); 3D points:
+    their own displacement. Several terms: the fastest (a foot moving along one camera's line
+    of sight looks still in that camera only). NaN where no term observes the point.
+    """
+    n = len(joints3d)
+    out = np.full((n, len(CONTACT_POINTS)), np.nan)
+    for term in terms:
+        if not isinstance(term, (JointProjectionTerm, Joint3DTerm)):
+            continue
+        obs = term.keypoints if isinstance(term, JointProjectionTerm) else term.points
+        for c, name in enumerate(CONTACT_POINTS):
+            cols = np.flatnonzero(np.asarray(term.joints) == skel.index(name))
+            if not len(cols) or len(obs) != n:
+                continue
+            v = _displacement_rate(obs[:, cols[0]], fps)
+            if isinstance(term, JointProjectionTerm):
+                depth = term.camera.to_camera(joints3d[:, skel.index(name)])[:, 2]
+                v = v * np.maximum(depth, 0.05) / term.camera.K[0, 0]
+            out[:, c] = np.fmax(out[:, c], v)
+    return out
 
 
 def phase_from_hands(

@@ -20,6 +20,11 @@ the noise, so the refinement runs twice (``noise_rounds``), the second time with
 re-estimated from the first refined fit; noisy keypoints keep their level, clean ones are
 fitted more tightly (down to ``noise_floor``, 0.1 px).
 
+A planted foot does not slide: the model knows, per phase, how likely each ankle and toe is
+to be on the floor (learned from the training motions), and the refinement asks those points
+to stay still in proportion — unless the images show the foot moving. Under keypoint noise
+this is what pins the feet (and through the legs, the body's depth) down.
+
 Every prior couples a frame with at most its two predecessors, so the Jacobian is sparse
 (its pattern is built once) and, with the unknowns ordered frame by frame, the normal
 equations are banded: they are solved by a banded Cholesky factorisation.
@@ -36,6 +41,7 @@ from numpy.typing import NDArray
 
 from ..cycles import CONTACT_POINTS
 from ..kinematics import forward, forward_with_jacobian
+from . import cues
 from .lm import LMOptions, banded_solver, levenberg_marquardt
 from .window import Tracker, TrackResult
 
@@ -54,7 +60,11 @@ class RefineOptions:
     ``noise_rounds`` refinements'), never below ``noise_floor``. ``iterations`` and
     ``tolerance`` (relative cost decrease) stop the LM. ``sigma_residual_accel`` (rad/s^2)
     asks the residual to change smoothly: a person's departure from the model is smooth in
-    time, observation noise is not. Sequences longer
+    time, observation noise is not. ``sigma_contact_speed`` (m/s; None: off) is the spread of a
+    planted foot point's speed: the model's contact probability at each frame's phase (both
+    feet when the legs are still in the images), times the observations' :func:`contact_gate`
+    (which releases a point whose observed speed rises through ``contact_release``, m/s),
+    weights a no-sliding prior on the ankles and toes. Sequences longer
     than ``chunk_frames`` are refined in chunks that overlap by ``chunk_overlap`` frames; each
     chunk starts from two frames of the previous one held fixed (the priors' history), so
     time and memory grow linearly with the length (not in the global mode: one style).
@@ -73,6 +83,7 @@ class RefineOptions:
     noise_rounds: int = 2
     sigma_residual_accel: float | None = 10.0
     sigma_contact_speed: float | None = 0.2
+    contact_release: tuple[float, float] = (1.0, 2.0)
     chunk_frames: int = 400
     chunk_overlap: int = 40
 
@@ -123,12 +134,13 @@ ANCHOR_WEIGHT = 1e4  # square-root weight holding a chunk's first frames at the 
 def sequence_energy(
     tracker: Tracker, terms: Sequence, start: TrackResult, options: RefineOptions, first: int = 0,
     last: int | None = None, anchor: int = 0, scales: Sequence[float] | None = None,
-    activity: NDArray | None = None,
+    activity: NDArray | None = None, gate: NDArray | None = None,
 ) -> SequenceEnergy:  # fmt: skip
     """Assemble the energy :func:`refine` minimises over frames ``first..last-1`` of a tracked
     sequence, starting from it (its joint-angle residual included); the first ``anchor``
-    frames are held at their start values. ``scales`` (per term) and ``activity`` (per frame
-    of the whole sequence) are computed from the whole sequence when not given."""
+    frames are held at their start values. ``scales`` (per term), ``activity`` and the contact
+    ``gate`` (per frame of the whole sequence, see :func:`contact_gate`) are computed from the
+    whole sequence when not given."""
     o, to = options, tracker.opt
     last = len(start.mu) if last is None else last
     m, n, d = tracker.m, last - first, tracker.skel.n_dofs
@@ -227,10 +239,13 @@ def sequence_energy(
     contact = None
     if o.sigma_contact_speed is not None and n > 1:
         prob = tracker.model.contact_probability(start.mu[first:last])
-        if prob is not None and activity is not None:  # legs still in the images: both feet planted
-            still = 1.0 - activity[first:last, None]
-            prob = still + (1.0 - still) * prob
         if prob is not None:
+            if activity is not None:  # legs still in the images: both feet planted
+                still = 1.0 - activity[first:last, None]
+                prob = still + (1.0 - still) * prob
+            if gate is None:
+                gate = contact_gate(tracker, terms, start, o)
+            prob = prob * gate[first:last]
             pts = np.array([tracker.skel.index(j) for j in CONTACT_POINTS])
             w_c = np.sqrt(np.minimum(prob[1:], prob[:-1])) * fps / o.sigma_contact_speed  # (n - 1, 4)
             contact = (pts, np.repeat(w_c, 3, axis=1))
@@ -266,6 +281,16 @@ def sequence_energy(
     return SequenceEnergy(residuals, s0, unpack, slice(o_mu, o_g), order)
 
 
+def contact_gate(tracker: Tracker, terms: Sequence, start: TrackResult, options: RefineOptions) -> NDArray:
+    """(T, 4) in [0, 1]: 1 where the observations allow a foot point to be planted, falling to 0
+    as its observed speed (:func:`cues.foot_speed`, at the depths of ``start``) rises through
+    ``options.contact_release`` (m/s); 1 where the point is not observed. The model's contact
+    probability is multiplied by it, so a wrong phase cannot pin a foot the images show moving."""
+    lo, hi = options.contact_release
+    v = cues.foot_speed(tracker.skel, terms, start.joints3d, start.fps)
+    return np.where(np.isfinite(v), np.clip((hi - np.nan_to_num(v)) / max(hi - lo, 1e-9), 0.0, 1.0), 1.0)
+
+
 def whole_sequence_scales(tracker: Tracker, terms: Sequence, start: TrackResult, options: RefineOptions) -> list[float]:
     """Each term's noise scale (see :func:`noise_scales`) at the start, over all its frames."""
     if not options.estimate_noise:
@@ -290,14 +315,15 @@ def refine(
         # the noise level is re-estimated from each round's fit: the window's residuals hold
         # its misfit too, so the first estimate is an upper bound
         scales = whole_sequence_scales(tracker, terms, current, o)
-        solved = _solve_chunks(tracker, terms, current, o, scales, activity)
+        gate = contact_gate(tracker, terms, current, o)
+        solved = _solve_chunks(tracker, terms, current, o, scales, activity, gate)
         if solved is None:
             return start if current is start else current
         current = solved
     return current
 
 
-def _solve_chunks(tracker, terms, start: TrackResult, o: RefineOptions, scales, activity) -> TrackResult | None:
+def _solve_chunks(tracker, terms, start: TrackResult, o: RefineOptions, scales, activity, gate) -> TrackResult | None:
     """One refinement of every frame, chunk by chunk; None when the solve is not finite."""
     n = len(start.mu)
     chunk = max(o.chunk_frames, 2 * o.chunk_overlap + 4)
@@ -305,7 +331,7 @@ def _solve_chunks(tracker, terms, start: TrackResult, o: RefineOptions, scales, 
     while True:
         last = n if o.global_style or n - first <= chunk else first + chunk
         anchor = 0 if first == 0 else 2
-        energy = sequence_energy(tracker, terms, current, o, first, last, anchor, scales, activity)
+        energy = sequence_energy(tracker, terms, current, o, first, last, anchor, scales, activity, gate)
         solve = banded_solver(energy.frame_order) if energy.frame_order is not None else None
         lm_options = LMOptions(max_iterations=o.iterations, tolerance=o.tolerance)
         sol = levenberg_marquardt(energy.fun, energy.s0, lm_options, solve)
