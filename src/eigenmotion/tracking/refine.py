@@ -84,6 +84,7 @@ class RefineOptions:
     sigma_residual_accel: float | None = 10.0
     sigma_contact_speed: float | None = 0.2
     contact_release: tuple[float, float] = (1.0, 2.0)
+    prior_rate: float | None = 30.0
     chunk_frames: int = 400
     chunk_overlap: int = 40
 
@@ -185,6 +186,14 @@ def sequence_energy(
         if o.sigma_residual_accel is not None:
             entries.append(_difference_rows(n, d, o_d, np.full(d, fps**2 / o.sigma_residual_accel), 2))
             rhs.append(np.zeros(entries[-1][3]))
+    # per-frame priors hold per 1 / prior_rate seconds: reweighted so that a second of motion
+    # carries the same prior weight at any frame rate (the observations' information grows
+    # with the rate; the prior's must not). Entry 2 is left alone: the style's random walk
+    # (already a continuous-time prior) or, in the global mode, the style's one prior.
+    tw = np.sqrt(o.prior_rate / fps) if o.prior_rate else 1.0
+    single = {2}
+    entries = [(r_, c_, v_ if i in single else v_ * tw, k_) for i, (r_, c_, v_, k_) in enumerate(entries)]
+    rhs = [b_ if i in single else b_ * tw for i, b_ in enumerate(rhs)]
     if anchor > 0:
         held = np.concatenate(
             [np.arange(0 if o.global_style else m * anchor), o_mu + np.arange(anchor), o_g + np.arange(6 * anchor)]
@@ -247,7 +256,7 @@ def sequence_energy(
                 gate = contact_gate(tracker, terms, start, o)
             prob = prob * gate[first:last]
             pts = np.array([tracker.skel.index(j) for j in CONTACT_POINTS])
-            w_c = np.sqrt(np.minimum(prob[1:], prob[:-1])) * fps / o.sigma_contact_speed  # (n - 1, 4)
+            w_c = tw * np.sqrt(np.minimum(prob[1:], prob[:-1])) * fps / o.sigma_contact_speed  # (n - 1, 4)
             contact = (pts, np.repeat(w_c, 3, axis=1))
 
     def residuals(s: NDArray, with_jac: bool):

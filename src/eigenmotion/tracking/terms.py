@@ -3,12 +3,13 @@
 A term sees, for the frames of a window, the model's joint positions (f, J, 3) and their
 Jacobian with respect to each frame's pose parameters (f, J, 3, 6 + D), and returns its
 residuals (f, n) with their Jacobian (f, n, 6 + D). The window turns those into derivatives
-with respect to style, phase and global pose (eqs. 11-13).
+with respect to style, phase and global pose (eqs. 11-13). ``subset(frames)`` gives the term
+restricted to some frames (tracking a fast camera at a lower rate).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -77,6 +78,11 @@ class JointProjectionTerm:
         j = (duv @ jac[:, self.joints]) * sw[..., None]  # (f, K, 2, P)
         return r, j.reshape(len(frames), -1, jac.shape[-1])
 
+    def subset(self, frames: NDArray) -> JointProjectionTerm:
+        """The same term seeing only ``frames`` (renumbered 0..)."""
+        conf = None if self.confidence is None else np.asarray(self.confidence, float)[frames]
+        return replace(self, keypoints=self.keypoints[frames], confidence=conf)
+
     def observed(self, frames: NDArray) -> NDArray:
         """(f, n) mask of the residuals that carry an observation (not missing, weight > 0)."""
         return np.repeat(self._sqrt_w[frames] > 0, 2, axis=1)
@@ -109,6 +115,10 @@ class Joint3DTerm:
             return r, None
         j = jac[:, self.joints] * sw[..., None]
         return r, j.reshape(len(frames), -1, jac.shape[-1])
+
+    def subset(self, frames: NDArray) -> Joint3DTerm:
+        """The same term seeing only ``frames`` (renumbered 0..)."""
+        return replace(self, points=self.points[frames])
 
     def observed(self, frames: NDArray) -> NDArray:
         return np.repeat(self._valid[frames], 3, axis=1)

@@ -41,7 +41,11 @@ class TrackerOptions:
     towards the training cycles' mean rate, in units of their spread (floored at 20 %); it
     keeps the first windows, which have no history yet, from settling on a half- or
     double-speed phase. ``obs_weight_ratio`` scales the observation weights against all priors
-    (the paper's w_type / w_s).
+    (the paper's w_type / w_s). ``max_rate`` (Hz; None: every frame) is the highest frame
+    rate the window runs at: faster sequences are tracked on every k-th frame,
+    k = floor(fps / max_rate), and the result interpolated to every frame (the whole-sequence
+    refinement then fits every frame). The settings were chosen at 30 frames/s, and a
+    three-frame window at 120 frames/s spans only 1/40 s of motion.
     """
 
     window: int = 3
@@ -59,6 +63,7 @@ class TrackerOptions:
     init_phases: int = 12
     init_headings: int = 8
     max_style_sd: float = 6.0
+    max_rate: float | None = 30.0
 
 
 @dataclass
@@ -269,6 +274,9 @@ class Tracker:
         alpha0 : (m,) initial style (default 0, the mean motion)
         """
         o = self.opt
+        k = int(fps // o.max_rate) if o.max_rate else 1
+        if k > 1 and -(-n_frames // k) >= 3:
+            return self._track_every(k, terms, n_frames, fps, mu0, g0, alpha0, progress)
         f_max = max(1, o.window)
         alpha = np.zeros(self.m) if alpha0 is None else np.asarray(alpha0, float).copy()
         if mu0 is None or g0 is None:
@@ -337,6 +345,31 @@ class Tracker:
         angles = self.model.pose(out_mu, out_alpha).pose
         joints = forward(self.skel, out_g[:, :3], out_g[:, 3:], angles)
         return TrackResult(out_alpha, out_mu, out_g, angles, joints, cost, iters, self.skel, fps, reinit)
+
+    def _track_every(self, k, terms, n_frames, fps, mu0, g0, alpha0, progress) -> TrackResult:
+        """Track every k-th frame at fps / k, then interpolate to every frame: phase, root pose
+        and style linearly (extrapolated past the last tracked frame), poses from the model."""
+        idx = np.arange(0, n_frames, k)
+        g_sub = None if g0 is None else (np.asarray(g0, float)[idx] if np.ndim(g0) == 2 else g0)
+        fine = Tracker(self.model, self.skel, replace(self.opt, max_rate=None))
+        report = (lambda i, total: progress(min(n_frames, i * k), n_frames)) if progress else None
+        coarse = fine.track([term.subset(idx) for term in terms], len(idx), fps / k,
+                            None if mu0 is None else np.asarray(mu0, float)[idx], g_sub, alpha0, report)  # fmt: skip
+        t = np.arange(n_frames) / k
+
+        def interp(x: NDArray) -> NDArray:
+            flat = x.reshape(len(x), -1)
+            slope = flat[-1] - flat[-2]
+            out = np.stack([np.interp(t, np.arange(len(x)), c) for c in flat.T], axis=1)
+            late = t > len(x) - 1
+            out[late] = flat[-1] + (t[late] - (len(x) - 1))[:, None] * slope
+            return out.reshape((n_frames,) + x.shape[1:])
+
+        alpha, mu, g = interp(coarse.alpha), interp(coarse.mu), interp(coarse.g)
+        angles = self.model.pose(mu, alpha).pose
+        nearest = np.minimum(np.round(t).astype(int), len(idx) - 1)
+        return TrackResult(alpha, mu, g, angles, forward(self.skel, g[:, :3], g[:, 3:], angles), coarse.cost[nearest],
+                           coarse.iterations[nearest], self.skel, fps, [int(i) * k for i in coarse.reinitialised])  # fmt: skip
 
     def _recover(
         self, t, f, fun, res, recent, terms, frames, alpha, out_mu, out_g, g_guess, mu_guess, activity,
