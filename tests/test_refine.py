@@ -9,7 +9,7 @@ import pytest
 
 from eigenmotion.cameras import Camera
 from eigenmotion.kinematics import forward
-from eigenmotion.tracking import JointProjectionTerm, RefineOptions, Tracker, TrackerOptions, refine
+from eigenmotion.tracking import JointProjectionTerm, RefineOptions, Tracker, TrackerOptions, TrackResult, refine
 from eigenmotion.tracking.refine import contact_gate, noise_scales, sequence_energy
 from tests.test_tracking import toy_model
 
@@ -182,3 +182,27 @@ def test_contact_gate_releases_feet_the_images_show_moving():
     gate = contact_gate(tracker, [term], start, RefineOptions())
     inner = slice(5, -5)  # the quarter-second baseline is shortened at the ends
     assert np.all(gate[:, 0] == 1.0) and np.all(gate[inner, 2] == 0.0) and np.all(gate[:, 1] == 1.0)
+
+
+@pytest.mark.parametrize("prior_rate, ratio", [(30.0, 1.0), (None, 4.0)])
+def test_prior_weight_per_second_does_not_depend_on_the_frame_rate(prior_rate, ratio):
+    """The same smooth motion at 30 and 120 frames/s: with ``prior_rate`` the priors' total
+    energy is the same (per second); counted per frame it is four times larger at 120."""
+    model = toy_model()
+    tracker = Tracker(model, options=TrackerOptions(components=None))
+    costs = []
+    for fps in (30.0, 120.0):
+        t = np.arange(round(2 * fps)) / fps
+        mu = 0.1 + 0.9 * t + 0.05 * np.sin(2 * np.pi * t)
+        g = np.zeros((len(t), 6))
+        g[:, 1] = 1.0 + 0.02 * np.sin(4 * np.pi * t)
+        g[:, 2] = 1.2 * t
+        g[:, 4] = 0.1 * np.sin(2 * np.pi * t)
+        alpha = np.tile([0.4, -0.2, 0.1], (len(t), 1))
+        angles = model.pose(mu, alpha).pose + 0.03 * np.sin(2 * np.pi * t)[:, None]
+        start = TrackResult(alpha, mu, g, angles, forward(model.skeleton, g[:, :3], g[:, 3:], angles),
+                            np.zeros(len(t)), np.zeros(len(t), int), model.skeleton, fps)  # fmt: skip
+        energy = sequence_energy(tracker, [], start, RefineOptions(prior_rate=prior_rate))
+        r, _ = energy.fun(energy.s0, False)
+        costs.append(float(r @ r))
+    assert costs[1] / costs[0] == pytest.approx(ratio, rel=0.1)

@@ -9,7 +9,7 @@ from eigenmotion.cameras import Camera
 from eigenmotion.models import PCAMotionModel
 from eigenmotion.models.motion_model import MotionModel
 from eigenmotion.retarget import canonical_skeleton
-from eigenmotion.tracking import JointProjectionTerm, Tracker, TrackerOptions
+from eigenmotion.tracking import Joint3DTerm, JointProjectionTerm, Tracker, TrackerOptions
 
 
 def test_projection_jacobian_matches_finite_differences():
@@ -95,6 +95,36 @@ def test_tracker_recovers_a_model_motion_from_2d():
     assert np.isfinite(res.cost).all()
     reproj = np.linalg.norm(cam.project(res.joints3d) - kp, axis=-1)
     assert reproj.mean() < 1.0  # pixels
+
+
+def test_fast_cameras_are_tracked_at_the_window_rate_and_interpolated():
+    """120 frames/s: the window runs on every 4th frame (30 frames/s) and the result covers every
+    frame, as accurate as tracking the 30 frames/s sequence itself; each term's subset is the
+    term on those frames."""
+    model = toy_model()
+    n, fps = 161, 120.0
+    mu = 0.2 + np.arange(n) / fps
+    g = np.zeros((n, 6))
+    g[:, 1] = 1.0
+    g[:, 2] = 1.2 * np.arange(n) / fps
+    from eigenmotion.kinematics import forward
+
+    truth = forward(model.skeleton, g[:, :3], g[:, 3:], model.pose(mu, np.array([0.5, -0.3, 0.2])).pose)
+    cam = Camera.look_at([6, 1, 1.2], [0, 1, 1.2], 600)
+    term = JointProjectionTerm(cam, cam.project(truth), np.arange(19))
+    every4 = term.subset(np.arange(0, n, 4))
+    np.testing.assert_array_equal(every4.keypoints, term.keypoints[::4])
+    points = Joint3DTerm(truth, np.arange(19)).subset(np.arange(0, n, 4))
+    np.testing.assert_array_equal(points.points, truth[::4])
+    fast = Tracker(model).track([term], n, fps)
+    slow = Tracker(model).track([every4], len(every4.keypoints), fps / 4)
+    assert fast.joints3d.shape == truth.shape and fast.fps == fps
+    np.testing.assert_allclose(fast.mu[::4], slow.mu, atol=1e-9)  # the same window run
+    err_fast = np.linalg.norm(fast.joints3d - truth, axis=-1).mean()
+    err_slow = np.linalg.norm(slow.joints3d - truth[::4], axis=-1).mean()
+    assert err_fast < 1.2 * err_slow + 0.002
+    every = Tracker(model, options=TrackerOptions(max_rate=None)).track([term], n, fps)
+    assert len(every.mu) == n and not np.allclose(every.mu[::4], slow.mu, atol=1e-6)
 
 
 def test_golf_phase_from_the_2d_hand_track():
