@@ -206,3 +206,17 @@ def test_prior_weight_per_second_does_not_depend_on_the_frame_rate(prior_rate, r
         r, _ = energy.fun(energy.s0, False)
         costs.append(float(r @ r))
     assert costs[1] / costs[0] == pytest.approx(ratio, rel=0.1)
+
+
+def test_first_round_goes_without_the_residual_smoothness():
+    """The continuation: round one without the residual's smoothness prior, round two with it."""
+    model, truth, cam, _, _ = _walk(n=30, off_model=0.08, seed=1)
+    term = JointProjectionTerm(cam, cam.project(truth), np.arange(19))
+    tracker = Tracker(model, options=TrackerOptions(components=None))
+    online = tracker.track([term], len(truth), 30.0)
+    both = refine(tracker, [term], online, RefineOptions(noise_rounds=2))
+    first = refine(tracker, [term], online, RefineOptions(noise_rounds=1, sigma_residual_accel=None))
+    second = refine(tracker, [term], first, RefineOptions(noise_rounds=1))
+    np.testing.assert_allclose(both.angles, second.angles, atol=1e-9)
+    plain = refine(tracker, [term], online, RefineOptions(noise_rounds=2, loose_first_round=False))
+    assert not np.allclose(plain.angles, both.angles, atol=1e-6)

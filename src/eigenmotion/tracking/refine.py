@@ -60,7 +60,9 @@ class RefineOptions:
     ``noise_rounds`` refinements'), never below ``noise_floor``. ``iterations`` and
     ``tolerance`` (relative cost decrease) stop the LM. ``sigma_residual_accel`` (rad/s^2)
     asks the residual to change smoothly: a person's departure from the model is smooth in
-    time, observation noise is not. ``sigma_contact_speed`` (m/s; None: off) is the spread of a
+    time, observation noise is not; with ``loose_first_round`` the first of the ``noise_rounds``
+    goes without it (a continuation that lets a late phase catch up before the residual is
+    asked to be smooth). ``sigma_contact_speed`` (m/s; None: off) is the spread of a
     planted foot point's speed: the model's contact probability at each frame's phase (both
     feet when the legs are still in the images), times the observations' :func:`contact_gate`
     (which releases a point whose observed speed rises through ``contact_release``, m/s),
@@ -74,6 +76,7 @@ class RefineOptions:
     iterations: int = 30
     tolerance: float = 1e-5
     residual_sd: float | None = 0.05
+    loose_first_round: bool = True
     global_style: bool = False
     sigma_root_accel: float = 5.0
     style_prior: float = 0.3
@@ -320,12 +323,18 @@ def refine(
     n = len(start.mu)
     activity = tracker.limb_activity(terms, n, start.fps) if tracker.model.cyclic else None
     current = start
-    for _ in range(max(1, o.noise_rounds) if o.estimate_noise else 1):
+    rounds = max(1, o.noise_rounds) if o.estimate_noise else 1
+    for k in range(rounds):
         # the noise level is re-estimated from each round's fit: the window's residuals hold
         # its misfit too, so the first estimate is an upper bound
         scales = whole_sequence_scales(tracker, terms, current, o)
         gate = contact_gate(tracker, terms, current, o)
-        solved = _solve_chunks(tracker, terms, current, o, scales, activity, gate)
+        # continuation: a first round without the residual's smoothness prior lets phase and
+        # residual settle where the observations put them (e.g. a late first step after the
+        # window's restart); the later rounds ask for the smoothness
+        loose = o.loose_first_round and k == 0 and rounds > 1
+        ok = replace(o, sigma_residual_accel=None) if loose else o
+        solved = _solve_chunks(tracker, terms, current, ok, scales, activity, gate)
         if solved is None:
             return start if current is start else current
         current = solved
