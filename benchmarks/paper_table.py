@@ -9,6 +9,8 @@ Rows: window f = 3 / 5, all joints / the paper's 9, observation-to-prior weight 
 0.1 / 1 / 10, and 2 px noise with 10 % of the joints dropped; each for the online
 sliding-window tracker alone and with the whole-sequence refinement after it. ``--loso`` adds a
 leave-one-subject-out pass over the six walking subjects (model from the other five).
+The last column is frames per second of the slowest group (tracking time only; at 120 fps
+the window runs on every 4th frame and is interpolated, see ``TrackerOptions.max_rate``).
 """
 
 from __future__ import annotations
