@@ -161,49 +161,50 @@ def sequence_energy(
     s0 = np.concatenate([alpha0, start.mu[first:last], start.g[first:last].reshape(-1)]
                         + ([delta0.reshape(-1)] if use_delta else []))  # fmt: skip
 
-    # ---- linear priors: A s - b, assembled once
+    # ---- linear priors: A s - b, assembled once. Per-frame priors hold per 1 / prior_rate
+    # seconds: reweighted by tw so that a second of motion carries the same prior weight at any
+    # frame rate (the observations' information grows with the rate; the prior's must not).
+    # The style's random walk is a continuous-time prior already, and the global style's one
+    # prior is not per frame: those keep their weight.
+    tw = np.sqrt(o.prior_rate / fps) if o.prior_rate else 1.0
+    entries: list[tuple[NDArray, NDArray, NDArray, int]] = []
+    rhs: list[NDArray] = []
+
+    def add(entry, b: NDArray | None = None, per_frame: bool = True) -> None:
+        r_, c_, v_, count = entry
+        scale = tw if per_frame else 1.0
+        entries.append((r_, c_, v_ * scale, count))
+        rhs.append(np.zeros(count) if b is None else b * scale)
+
     w_mu, w_g, _ = tracker.frame_weights(fps)
     w_g = w_g.copy()
     w_g[:3] = fps**2 / o.sigma_root_accel
-    entries = [_difference_rows(n, 1, o_mu, np.array([w_mu]), 2), _difference_rows(n, 6, o_g, w_g, 2)]
-    rhs = [np.zeros(entries[0][3]), np.zeros(entries[1][3])]
+    add(_difference_rows(n, 1, o_mu, np.array([w_mu]), 2))
+    add(_difference_rows(n, 6, o_g, w_g, 2))
     sd_alpha = np.sqrt(o.style_prior) / tracker._sd_alpha
     if o.global_style:
-        entries.append((np.arange(m), np.arange(m), sd_alpha, m))
+        add((np.arange(m), np.arange(m), sd_alpha, m), per_frame=False)
     else:
-        w_rate = np.full(m, np.sqrt(fps) / o.sigma_alpha_rate)
-        entries.append(_difference_rows(n, m, 0, w_rate, 1))
-        entries.append((np.arange(n * m), np.arange(n * m), np.tile(sd_alpha, n), n * m))
-    rhs += [np.zeros(e[3]) for e in entries[2:]]
+        add(_difference_rows(n, m, 0, np.full(m, np.sqrt(fps) / o.sigma_alpha_rate), 1), per_frame=False)
+        add((np.arange(n * m), np.arange(n * m), np.tile(sd_alpha, n), n * m))
     if tracker.model.cyclic and to.cadence_prior > 0:
         rate, sd_rate = tracker._cadence(fps)
         w = np.sqrt(to.cadence_prior) / sd_rate
-        entries.append(_difference_rows(n, 1, o_mu, np.array([w]), 1))
         if activity is None:
             activity = tracker.limb_activity(terms, len(start.mu), fps)
-        rhs.append(w * rate * activity[first + 1 : last])
+        add(_difference_rows(n, 1, o_mu, np.array([w]), 1), w * rate * activity[first + 1 : last])
     if use_delta:
         assert o.residual_sd is not None
-        entries.append((np.arange(n * d), o_d + np.arange(n * d), np.full(n * d, 1.0 / o.residual_sd), n * d))
-        rhs.append(np.zeros(n * d))
+        add((np.arange(n * d), o_d + np.arange(n * d), np.full(n * d, 1.0 / o.residual_sd), n * d))
         if o.sigma_residual_accel is not None:
-            entries.append(_difference_rows(n, d, o_d, np.full(d, fps**2 / o.sigma_residual_accel), 2))
-            rhs.append(np.zeros(entries[-1][3]))
-    # per-frame priors hold per 1 / prior_rate seconds: reweighted so that a second of motion
-    # carries the same prior weight at any frame rate (the observations' information grows
-    # with the rate; the prior's must not). Entry 2 is left alone: the style's random walk
-    # (already a continuous-time prior) or, in the global mode, the style's one prior.
-    tw = np.sqrt(o.prior_rate / fps) if o.prior_rate else 1.0
-    single = {2}
-    entries = [(r_, c_, v_ if i in single else v_ * tw, k_) for i, (r_, c_, v_, k_) in enumerate(entries)]
-    rhs = [b_ if i in single else b_ * tw for i, b_ in enumerate(rhs)]
+            add(_difference_rows(n, d, o_d, np.full(d, fps**2 / o.sigma_residual_accel), 2))
     if anchor > 0:
         held = np.concatenate(
             [np.arange(0 if o.global_style else m * anchor), o_mu + np.arange(anchor), o_g + np.arange(6 * anchor)]
             + ([o_d + np.arange(d * anchor)] if use_delta else [])
         ).astype(int)  # fmt: skip
-        entries.append((np.arange(len(held)), held, np.full(len(held), ANCHOR_WEIGHT), len(held)))
-        rhs.append(ANCHOR_WEIGHT * s0[held])
+        add((np.arange(len(held)), held, np.full(len(held), ANCHOR_WEIGHT), len(held)), ANCHOR_WEIGHT * s0[held],
+            per_frame=False)  # fmt: skip
     rows, cols, vals, offset = [], [], [], 0
     for r_, c_, v_, count in entries:
         rows.append(r_ + offset)
