@@ -96,11 +96,12 @@ def banded_solver(order: NDArray) -> Callable[[sp.spmatrix, NDArray], NDArray]:
     inverse[order] = np.arange(len(order))
 
     def solve(a: sp.spmatrix, b: NDArray) -> NDArray:
-        coo = sp.coo_matrix(a)
-        coo.sum_duplicates()
-        i, j = inverse[coo.row], inverse[coo.col]
+        csr = sp.csr_matrix(a)
+        csr.sum_duplicates()  # a no-op for the canonical matrices LM builds
+        rows = np.repeat(np.arange(csr.shape[0]), np.diff(csr.indptr))
+        i, j = inverse[rows], inverse[csr.indices]
         low = i >= j
-        i, j, v = i[low], j[low], coo.data[low]
+        i, j, v = i[low], j[low], csr.data[low]
         band = int((i - j).max()) if len(i) else 0
         ab = np.zeros((band + 1, a.shape[0]))
         ab[i - j, j] = v
