@@ -123,25 +123,39 @@ def test_long_sequences_are_refined_in_chunks_without_seams():
     assert step(chunked) < 1.5 * step(whole)
 
 
-def test_banded_solver_equals_a_dense_solve():
+def test_frame_block_normal_equations_equal_the_dense_ones():
+    """J kept in blocks (constant rows, per-frame rows, rows on pairs of frames, the unknowns
+    stored out of frame order): its banded J^T J, J^T r and damped solve equal the dense ones."""
     import scipy.sparse as sp
 
-    from eigenmotion.tracking.lm import banded_solver
+    from eigenmotion.tracking.banded import FrameBlockJacobian, FrameLayout
 
     rng = np.random.default_rng(5)
-    n_frames, p = 7, 4
-    order = rng.permutation(n_frames * p)  # unknowns stored out of frame order
-    dense = np.zeros((n_frames * p, n_frames * p))
-    for t in range(n_frames):  # frame t couples with t-1 and t-2
-        for k in range(max(0, t - 2), t + 1):
-            block = rng.normal(size=(p, p))
-            rows, cols = order[t * p : (t + 1) * p], order[k * p : (k + 1) * p]
-            dense[np.ix_(rows, cols)] += block
-            dense[np.ix_(cols, rows)] += block.T
-    dense += np.eye(len(dense)) * (np.abs(dense).sum(1).max() + 1.0)  # positive definite
-    b = rng.normal(size=len(dense))
-    x = banded_solver(order)(sp.csr_matrix(dense), b)
-    np.testing.assert_allclose(x, np.linalg.solve(dense, b), rtol=1e-10, atol=1e-12)
+    n, p = 7, 4
+    cols = rng.permutation(n * p).reshape(n, p)
+    const = np.zeros((3 * (n - 2), n * p))  # second differences of one unknown per frame
+    for t in range(2, n):
+        const[3 * (t - 2) + np.arange(3), cols[t - np.arange(3), 1]] = [1.0, -2.0, 1.0]
+    const[0] += rng.normal(size=n * p)  # and a dense row
+    blocks = [
+        ("frame", rng.normal(size=(n, 5, p))),
+        ("pair", rng.normal(size=(n - 1, 3, p)), rng.normal(size=(n - 1, 3, p))),
+    ]
+    jac = FrameBlockJacobian(FrameLayout(cols, sp.csr_matrix(const)), blocks)
+    dense = jac.toarray()
+    assert dense.shape == jac.shape
+    r = rng.normal(size=dense.shape[0])
+    h, g = jac.normal_equations(r)
+    np.testing.assert_allclose(g, dense.T @ r, rtol=1e-10, atol=1e-12)
+    full = dense.T @ dense
+    np.testing.assert_allclose(h.diagonal(), np.diag(full), rtol=1e-10)
+    damping = np.abs(rng.normal(size=n * p)) + 0.1
+    b = rng.normal(size=n * p)
+    np.testing.assert_allclose(h.solve(damping, b), np.linalg.solve(full + np.diag(damping), b), rtol=1e-8, atol=1e-10)
+    # the rows on a pair are A on frame t-1 and B on frame t
+    a_rows = dense[const.shape[0] + 5 * n :][:3]
+    np.testing.assert_allclose(a_rows[:, cols[0]], blocks[1][1][0])
+    np.testing.assert_allclose(a_rows[:, cols[1]], blocks[1][2][0])
 
 
 def test_contact_prior_keeps_planted_feet_still():

@@ -1,14 +1,14 @@
-"""A small dense Levenberg-Marquardt solver with a per-iteration log."""
+"""A small Levenberg-Marquardt solver (dense, sparse or structured Jacobians) with a per-iteration log."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
-from scipy.linalg import solveh_banded
 from scipy.sparse.linalg import spsolve
 
 
@@ -32,15 +32,17 @@ class LMResult:
 
 
 def levenberg_marquardt(
-    fun: Callable[[NDArray, bool], tuple[NDArray, NDArray | None]],
+    fun: Callable[[NDArray, bool], tuple[NDArray, Any]],
     x0: NDArray,
     options: LMOptions = LMOptions(),
     solve: Callable[[sp.spmatrix, NDArray], NDArray] | None = None,
 ) -> LMResult:
     """Minimise ``|r(x)|^2``; ``fun(x, True)`` returns (r, J), ``fun(x, False)`` returns (r, None).
 
-    J may be a dense array or a scipy sparse matrix (then the normal equations are solved
-    sparse, by ``solve(A, b)`` when given, e.g. :func:`banded_solver`, else by SuperLU).
+    J may be a dense array, a scipy sparse matrix (then the normal equations are solved
+    sparse, by ``solve(A, b)`` when given, else by SuperLU), or
+    an object with ``normal_equations(r) -> (H, J^T r)`` whose H has ``diagonal()`` and
+    ``solve(damping, b)`` (e.g. :class:`banded.FrameBlockJacobian`).
     """
     x = np.array(x0, dtype=float)
     r, jac = fun(x, True)
@@ -50,15 +52,21 @@ def levenberg_marquardt(
     iterations = 0
     for _ in range(options.max_iterations):
         assert jac is not None
+        structured = hasattr(jac, "normal_equations")
         sparse = sp.issparse(jac)
-        h = (jac.T @ jac).tocsc() if sparse else jac.T @ jac
-        g = jac.T @ r
+        if structured:  # the Jacobian assembles its own normal equations (e.g. as a band)
+            h, g = jac.normal_equations(r)
+        else:
+            h = (jac.T @ jac).tocsc() if sparse else jac.T @ jac
+            g = jac.T @ r
         diag = h.diagonal().copy()
         diag[diag < 1e-12] = 1e-12
         accepted = False
         for _ in range(8):
             try:
-                if sparse:
+                if structured:
+                    step = -h.solve(lam * diag, g)
+                elif sparse:
                     damped = h + lam * sp.diags(diag)
                     step = -(solve(damped, g) if solve is not None else spsolve(damped, g))
                 else:
@@ -85,27 +93,3 @@ def levenberg_marquardt(
         if decrease < options.tolerance:
             break
     return LMResult(x, cost, iterations, history)
-
-
-def banded_solver(order: NDArray) -> Callable[[sp.spmatrix, NDArray], NDArray]:
-    """A solver of symmetric positive-definite systems that are banded once their unknowns are
-    put in ``order`` (e.g. frame by frame, when every term couples a frame with a few
-    neighbours only): Cholesky of the band (LAPACK), far cheaper than a general sparse LU."""
-    order = np.asarray(order)
-    inverse = np.empty_like(order)
-    inverse[order] = np.arange(len(order))
-
-    def solve(a: sp.spmatrix, b: NDArray) -> NDArray:
-        csr = sp.csr_matrix(a)
-        csr.sum_duplicates()  # a no-op for the canonical matrices LM builds
-        rows = np.repeat(np.arange(csr.shape[0]), np.diff(csr.indptr))
-        i, j = inverse[rows], inverse[csr.indices]
-        low = i >= j
-        i, j, v = i[low], j[low], csr.data[low]
-        band = int((i - j).max()) if len(i) else 0
-        ab = np.zeros((band + 1, a.shape[0]))
-        ab[i - j, j] = v
-        x = solveh_banded(ab, b[order], lower=True)
-        return x[inverse]
-
-    return solve

@@ -42,7 +42,8 @@ from numpy.typing import NDArray
 from ..cycles import CONTACT_POINTS
 from ..kinematics import forward, forward_with_jacobian
 from . import cues
-from .lm import LMOptions, banded_solver, levenberg_marquardt
+from .banded import FrameBlockJacobian, FrameLayout
+from .lm import LMOptions, levenberg_marquardt
 from .window import Tracker, TrackResult
 
 
@@ -232,20 +233,13 @@ def sequence_energy(
     if use_delta:
         col_blocks.append(o_d + d * t_ + np.arange(d))
     frame_cols = np.concatenate(col_blocks, axis=1)  # (n, P)
-    n_p = frame_cols.shape[1]
+    layout = FrameLayout(frame_cols, prior)
 
     def chain(jp: NDArray, pe) -> NDArray:
         """Per-frame derivatives (n, R, 6 + D) w.r.t. the pose -> w.r.t. the frame's state (n, R, P)."""
         jt = jp[..., 6:]
         parts = [jt @ pe.d_alpha, np.einsum("fnd,fd->fn", jt, pe.d_mu)[..., None], jp[..., :6]]
         return np.concatenate(parts + ([jt] if use_delta else []), axis=-1)
-
-    def block(values: NDArray, cols: NDArray) -> sp.csr_matrix:
-        """Rows of ``values`` (n', R, P) on the state columns ``cols`` (n', P) of their frames."""
-        n_rows = values.shape[0] * values.shape[1]
-        ri = np.repeat(np.arange(n_rows), n_p)
-        ci = np.broadcast_to(cols[:, None, :], values.shape).reshape(-1)
-        return sp.csr_matrix((values.reshape(-1), (ri, ci)), shape=(n_rows, n_state))
 
     # a planted foot does not slide: sqrt(p) * (x_t - x_{t-1}) / (sigma dt), p = the model's
     # contact probability at the start's phases (held fixed during the solve)
@@ -270,13 +264,13 @@ def sequence_energy(
         else:
             pos, jac = forward(tracker.skel, g[:, :3], g[:, 3:], angles), None
         res = [prior @ s - prior_b]
-        blocks = [prior]
+        blocks: list[tuple] = []
         for term, scale in zip(terms, scales, strict=True):
             r, jp = term.residuals(frames, pos, jac)
             c = ratio * scale
             res.append(c * r.reshape(-1))
             if with_jac:
-                blocks.append(block(c * chain(jp, pe), frame_cols))
+                blocks.append(("frame", c * chain(jp, pe)))
         if contact is not None:
             pts, w = contact
             x = pos[:, pts].reshape(n, -1)
@@ -284,10 +278,11 @@ def sequence_energy(
             if with_jac:
                 assert jac is not None
                 jc = chain(jac[:, pts].reshape(n, len(pts) * 3, -1), pe)
-                blocks.append(
-                    block(jc[1:] * w[..., None], frame_cols[1:]) - block(jc[:-1] * w[..., None], frame_cols[:-1])
-                )
-        return np.concatenate(res), (sp.vstack(blocks, format="csr") if with_jac else None)
+                blocks.append(("pair", -jc[:-1] * w[..., None], jc[1:] * w[..., None]))
+        if not with_jac:
+            return np.concatenate(res), None
+        jac_blocks = FrameBlockJacobian(layout, blocks)
+        return np.concatenate(res), (jac_blocks.tosparse() if o.global_style else jac_blocks)
 
     # per frame: alpha_t, mu_t, g_t, delta_t; every prior reaches two frames back
     order = None if o.global_style else frame_cols.reshape(-1)
@@ -351,9 +346,8 @@ def _solve_chunks(tracker, terms, start: TrackResult, o: RefineOptions, scales, 
         last = n if o.global_style or n - first <= chunk else first + chunk
         anchor = 0 if first == 0 else 2
         energy = sequence_energy(tracker, terms, current, o, first, last, anchor, scales, activity, gate)
-        solve = banded_solver(energy.frame_order) if energy.frame_order is not None else None
         lm_options = LMOptions(max_iterations=o.iterations, tolerance=o.tolerance)
-        sol = levenberg_marquardt(energy.fun, energy.s0, lm_options, solve)
+        sol = levenberg_marquardt(energy.fun, energy.s0, lm_options)
         if not np.all(np.isfinite(sol.x)):
             return None
         s = sol.x
