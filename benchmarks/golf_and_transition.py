@@ -19,6 +19,7 @@ import numpy as np
 from eigenmotion import data
 from eigenmotion.evaluation import evaluate_sequence
 from eigenmotion.models import learn
+from eigenmotion.recognition import StyleClassifier, segment_labels
 
 
 def main() -> None:
@@ -42,15 +43,16 @@ def main() -> None:
     model, rep = learn(sources, "walk+run")
     seq, res = evaluate_sequence(model, data.trial("127_04").path, every=args.every)
     labels = [t["activity"] for t in model.training]
-    from eigenmotion.recognition import StyleClassifier
-
     clf = StyleClassifier(model.pca.training_alpha_, labels, np.sqrt(model.pca.eigenvalues_[: model.n_components]))
     per_frame = [clf.predict(a).label for a in res.alpha]
-    out["transition"] = {"m": model.n_components, **seq.summary(), "activity_per_frame": per_frame}
+    segments = segment_labels(clf, res.alpha, res.fps)
+    out["transition"] = {"m": model.n_components, **seq.summary(), "activity_per_frame": per_frame,
+                         "segments": [[s.label, s.start, s.end] for s in segments]}  # fmt: skip
     changes = [i for i in range(1, len(per_frame)) if per_frame[i] != per_frame[i - 1]]
     print(f"walk-to-run 127_04 with the walk+run model (m={model.n_components}): 2D {seq.mean_2d_px:.2f} px, "
           f"3D {seq.mean_3d_mm:.1f} mm; nearest activity per frame starts '{per_frame[0]}', ends '{per_frame[-1]}', "
-          f"changes at frames {changes[:10]}")  # fmt: skip
+          f"changes at frames {changes[:10]}; segmented: "
+          + ", ".join(f"{s.label} {s.start}-{s.end - 1}" for s in segments))  # fmt: skip
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(out, fh, indent=2)

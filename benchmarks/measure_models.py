@@ -29,7 +29,7 @@ def held_out_cycles(trials, n_samples):
     for t in trials:
         canon = prepare_trial(t.path).motion
         for c in detect_cycles(canon):
-            ang, _ = normalise(canon, c, [0.0, 0.5, 1.0], n_samples, True)
+            ang = normalise(canon, c, [0.0, 0.5, 1.0], n_samples, True)[0]
             out.append((canon.skeleton, ang))
     return out
 

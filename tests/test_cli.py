@@ -174,3 +174,36 @@ def test_track_draws_the_overlay_on_a_video(model_file, tmp_path):
     assert (tmp_path / "out" / "walk_overlay.png").exists()
     both = [*args, "--frames", str(tmp_path)]
     assert main(both) == 2
+
+
+@pytest.fixture(scope="module")
+def walk_run_file(tmp_path_factory):
+    out = tmp_path_factory.mktemp("wr") / "walkrun.npz"
+    walks = [f"walk={bundled(n)}" for n in ("08_01", "08_02", "07_03")]
+    runs = [f"run={bundled(n)}" for n in ("09_01", "09_02", "09_03")]
+    assert main(["learn", "--activity", "walk+run", *walks, *runs, "-o", str(out)]) == 0
+    return out
+
+
+def test_recognise_the_activity_of_held_out_trials(walk_run_file, capsys):
+    assert (
+        main(["recognise", str(walk_run_file), str(bundled("07_04")), str(bundled("09_05")), "--by", "activity"]) == 0
+    )
+    lines = capsys.readouterr().out.splitlines()
+    assert any("07_04" in ln and "activity walk" in ln for ln in lines)
+    assert any("09_05" in ln and "activity run" in ln for ln in lines)
+
+
+def test_track_with_a_walk_run_model_reports_activity_segments(walk_run_file, tmp_path):
+    from eigenmotion.evaluation.protocol import synthetic_sequence
+
+    seq = synthetic_sequence(bundled("07_01"), every=4)
+    write_camera(tmp_path / "cam.json", seq.camera)
+    _write_coco(tmp_path / "kp.json", seq.camera.project(seq.truth))
+    args = ["track", str(walk_run_file), "--keypoints", str(tmp_path / "kp.json"), "--camera", str(tmp_path / "cam.json"),
+            "-o", str(tmp_path / "out" / "walk"), "--fps", "30"]  # fmt: skip
+    assert main(args) == 0
+    segs = json.loads((tmp_path / "out" / "walk.json").read_text())["activity_segments"]
+    assert segs[0]["start"] == 0 and segs[-1]["end"] == seq.n_frames
+    walking = sum(s["end"] - s["start"] for s in segs if s["activity"] == "walk")
+    assert walking > 0.8 * seq.n_frames  # a walk is recognised as walking

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from itertools import pairwise
+
 import numpy as np
 import pytest
 
 from eigenmotion import load_motion
 from eigenmotion.models import learn
-from eigenmotion.recognition import StyleClassifier, leave_one_trial_out
+from eigenmotion.recognition import StyleClassifier, frame_labels, leave_one_trial_out, segment_labels
 from tests.conftest import bundled
 
 
@@ -42,3 +44,33 @@ def test_leading_rest_pose_blend_is_trimmed():
     assert steps.max() < 0.05
     amc = load_motion(bundled("07_01"))
     assert len(amc.without_leading_rest_frame()) == len(amc)
+
+
+def _ramp(n, seed=0, noise=0.8):
+    """Styles moving from the 'walk' cluster at 0 to the 'run' cluster at 4 (along one axis)
+    in the middle third, with noise that makes nearest labels flicker near the midpoint."""
+    rng = np.random.default_rng(seed)
+    x = np.clip((np.arange(n) / n - 1 / 3) * 3, 0, 1) * 4.0
+    return np.stack([x + rng.normal(size=n) * noise, rng.normal(size=n) * 0.1], axis=1)
+
+
+def test_segmentation_through_a_transition_has_one_switch():
+    clf = StyleClassifier(np.array([[0.0, 0.0], [0.5, 0.0], [4.0, 0.0], [3.5, 0.0]]), ["walk", "walk", "run", "run"],
+                          np.ones(2))  # fmt: skip
+    alpha = _ramp(90)
+    nearest = [clf.predict(a).label for a in alpha]
+    flips = sum(a != b for a, b in pairwise(nearest))
+    assert flips >= 3  # frame by frame the label flickers
+    segs = segment_labels(clf, alpha, fps=30.0)
+    assert [s.label for s in segs] == ["walk", "run"]
+    assert segs[0].start == 0 and segs[-1].end == 90 and abs(segs[0].end - 45) <= 6
+    assert len(frame_labels(segs)) == 90
+    # the switching cost is in seconds: the same motion at 120 frames/s switches at the same time
+    fast = segment_labels(clf, np.repeat(alpha, 4, axis=0), fps=120.0)
+    assert [s.label for s in fast] == ["walk", "run"] and abs(fast[0].end / 4 - segs[0].end) <= 2
+    # a lone outlier frame is no segment of its own
+    blip = np.zeros((60, 2))
+    blip[30] = [4.0, 0.0]
+    assert [s.label for s in segment_labels(clf, blip, fps=30.0)] == ["walk"]
+    with pytest.raises(ValueError, match="NaN"):
+        segment_labels(clf, np.full((3, 2), np.nan), fps=30.0)

@@ -15,6 +15,7 @@ from ..cameras import Camera
 from ..evaluation import aggregate, evaluate_sequence
 from ..io import find_motion_files, load_motion, read_camera, write_bvh
 from ..models import MotionModel, learn
+from ..recognition import StyleClassifier, segment_labels
 from ..tracking import RefineOptions, TrackerOptions, refine
 
 
@@ -291,6 +292,10 @@ def _track(args) -> int:
         "alpha": result.alpha.tolist(), "mu": result.mu.tolist(), "g": result.g.tolist(),
         "joints3d": result.joints3d.round(5).tolist(), "cost": result.cost.tolist(),
     }  # fmt: skip
+    if "+" in model.activity:  # a multi-activity model: which activity, frame by frame
+        segments = segment_labels(StyleClassifier.from_model(model, by="activity"), result.alpha, fps)
+        summary["activity_segments"] = [{"activity": g.label, "start": g.start, "end": g.end} for g in segments]
+        print("activity: " + ", ".join(f"{g.label} (frames {g.start}-{g.end - 1})" for g in segments))
     out.with_suffix(".json").write_text(json.dumps(summary))
     if args.overlay or args.frames or args.video:
         from ..viz.report import frame_images, overlay_frames, overlay_strip, overlay_video
