@@ -72,7 +72,9 @@ def _write_coco(path, uv):
     path.write_text(json.dumps(anns))
 
 
-def test_track_from_coco_keypoints(model_file, tmp_path):
+def _track_walk(model_file, tmp_path):
+    """``track`` a walk's COCO keypoints (07_01 seen by the protocol's camera, 30 fps): the
+    synthetic sequence and the written JSON summary."""
     from eigenmotion.evaluation.protocol import synthetic_sequence
 
     seq = synthetic_sequence(bundled("07_01"), every=4)
@@ -81,7 +83,11 @@ def test_track_from_coco_keypoints(model_file, tmp_path):
     args = ["track", str(model_file), "--keypoints", str(tmp_path / "kp.json"), "--camera", str(tmp_path / "cam.json"),
             "-o", str(tmp_path / "out" / "walk"), "--fps", "30"]  # fmt: skip
     assert main(args) == 0
-    summary = json.loads((tmp_path / "out" / "walk.json").read_text())
+    return seq, json.loads((tmp_path / "out" / "walk.json").read_text())
+
+
+def test_track_from_coco_keypoints(model_file, tmp_path):
+    seq, summary = _track_walk(model_file, tmp_path)
     assert summary["frames"] == seq.n_frames and summary["layout"] == "coco17"
     assert len(load_motion(tmp_path / "out" / "walk.bvh")) == seq.n_frames
 
@@ -195,15 +201,8 @@ def test_recognise_the_activity_of_held_out_trials(walk_run_file, capsys):
 
 
 def test_track_with_a_walk_run_model_reports_activity_segments(walk_run_file, tmp_path):
-    from eigenmotion.evaluation.protocol import synthetic_sequence
-
-    seq = synthetic_sequence(bundled("07_01"), every=4)
-    write_camera(tmp_path / "cam.json", seq.camera)
-    _write_coco(tmp_path / "kp.json", seq.camera.project(seq.truth))
-    args = ["track", str(walk_run_file), "--keypoints", str(tmp_path / "kp.json"), "--camera", str(tmp_path / "cam.json"),
-            "-o", str(tmp_path / "out" / "walk"), "--fps", "30"]  # fmt: skip
-    assert main(args) == 0
-    segs = json.loads((tmp_path / "out" / "walk.json").read_text())["activity_segments"]
+    seq, summary = _track_walk(walk_run_file, tmp_path)
+    segs = summary["activity_segments"]
     assert segs[0]["start"] == 0 and segs[-1]["end"] == seq.n_frames
     walking = sum(s["end"] - s["start"] for s in segs if s["activity"] == "walk")
     assert walking > 0.8 * seq.n_frames  # a walk is recognised as walking
