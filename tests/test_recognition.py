@@ -74,3 +74,5 @@ def test_segmentation_through_a_transition_has_one_switch():
     assert [s.label for s in segment_labels(clf, blip, fps=30.0)] == ["walk"]
     with pytest.raises(ValueError, match="NaN"):
         segment_labels(clf, np.full((3, 2), np.nan), fps=30.0)
+    with pytest.raises(ValueError, match="1 coefficients per frame; the classifier needs 2"):
+        segment_labels(clf, np.zeros((3, 1)), fps=30.0)

@@ -45,6 +45,10 @@ def segment_labels(classifier: StyleClassifier, alpha: NDArray, fps: float, swit
         return []
     if not np.all(np.isfinite(a)):
         raise ValueError("alpha holds NaN or infinite values")
+    if a.shape[1] < classifier.alpha.shape[1]:
+        raise ValueError(
+            f"alpha has {a.shape[1]} coefficients per frame; the classifier needs {classifier.alpha.shape[1]}"
+        )
     labels, dist = label_distances(classifier, a)
     cost = 0.5 * dist**2
     penalty = switch_s * fps
