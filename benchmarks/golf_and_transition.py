@@ -42,8 +42,7 @@ def main() -> None:
     sources += [("run", t.path) for t in data.select("run") if t.subject == "09"]
     model, rep = learn(sources, "walk+run")
     seq, res = evaluate_sequence(model, data.trial("127_04").path, every=args.every)
-    labels = [t["activity"] for t in model.training]
-    clf = StyleClassifier(model.pca.training_alpha_, labels, np.sqrt(model.pca.eigenvalues_[: model.n_components]))
+    clf = StyleClassifier.from_model(model, by="activity")
     per_frame = [clf.predict(a).label for a in res.alpha]
     segments = segment_labels(clf, res.alpha, res.fps)
     out["transition"] = {"m": model.n_components, **seq.summary(), "activity_per_frame": per_frame,

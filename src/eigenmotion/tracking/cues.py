@@ -72,9 +72,11 @@ def foot_speed(skel: Skeleton, terms: Sequence, joints3d: NDArray, fps: float) -
         if not isinstance(term, (JointProjectionTerm, Joint3DTerm)):
             continue
         obs = term.keypoints if isinstance(term, JointProjectionTerm) else term.points
+        if len(obs) != n:
+            continue
         for c, name in enumerate(CONTACT_POINTS):
             cols = np.flatnonzero(np.asarray(term.joints) == skel.index(name))
-            if not len(cols) or len(obs) != n:
+            if not len(cols):
                 continue
             v = _displacement_rate(obs[:, cols[0]], fps)
             if isinstance(term, JointProjectionTerm):

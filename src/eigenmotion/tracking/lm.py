@@ -35,13 +35,11 @@ def levenberg_marquardt(
     fun: Callable[[NDArray, bool], tuple[NDArray, Any]],
     x0: NDArray,
     options: LMOptions = LMOptions(),
-    solve: Callable[[sp.spmatrix, NDArray], NDArray] | None = None,
 ) -> LMResult:
     """Minimise ``|r(x)|^2``; ``fun(x, True)`` returns (r, J), ``fun(x, False)`` returns (r, None).
 
     J may be a dense array, a scipy sparse matrix (then the normal equations are solved
-    sparse, by ``solve(A, b)`` when given, else by SuperLU), or
-    an object with ``normal_equations(r) -> (H, J^T r)`` whose H has ``diagonal()`` and
+    sparse, by SuperLU), or an object with ``normal_equations(r) -> (H, J^T r)`` whose H has ``diagonal()`` and
     ``solve(damping, b)`` (e.g. :class:`banded.FrameBlockJacobian`).
     """
     x = np.array(x0, dtype=float)
@@ -67,8 +65,7 @@ def levenberg_marquardt(
                 if structured:
                     step = -h.solve(lam * diag, g)
                 elif sparse:
-                    damped = h + lam * sp.diags(diag)
-                    step = -(solve(damped, g) if solve is not None else spsolve(damped, g))
+                    step = -spsolve(h + lam * sp.diags(diag), g)
                 else:
                     step = -np.linalg.solve(h + lam * np.diag(diag), g)
             except np.linalg.LinAlgError:

@@ -123,14 +123,14 @@ def noise_scales(terms: Sequence, frames: NDArray, pos: NDArray, floor: float) -
 
 @dataclass
 class SequenceEnergy:
-    """The whole-sequence energy: ``fun(s, with_jac)`` -> (r, sparse J), its start ``s0``, and
-    ``unpack(s)`` -> (alpha (T, m), mu, g, PoseEval, angles)."""
+    """The whole-sequence energy: ``fun(s, with_jac)`` -> (r, J), its start ``s0``, and
+    ``unpack(s)`` -> (alpha (T, m), mu, g, PoseEval, angles). J is a
+    :class:`FrameBlockJacobian` (banded normal equations), or sparse in the global mode."""
 
-    fun: Callable[[NDArray, bool], tuple[NDArray, sp.csr_matrix | None]]
+    fun: Callable[[NDArray, bool], tuple[NDArray, FrameBlockJacobian | sp.csr_matrix | None]]
     s0: NDArray
     unpack: Callable
     mu_slice: slice
-    frame_order: NDArray | None  # the unknowns frame by frame (banded normal equations); None: global style
 
 
 ANCHOR_WEIGHT = 1e4  # square-root weight holding a chunk's first frames at the previous chunk's values
@@ -284,9 +284,7 @@ def sequence_energy(
         jac_blocks = FrameBlockJacobian(layout, blocks)
         return np.concatenate(res), (jac_blocks.tosparse() if o.global_style else jac_blocks)
 
-    # per frame: alpha_t, mu_t, g_t, delta_t; every prior reaches two frames back
-    order = None if o.global_style else frame_cols.reshape(-1)
-    return SequenceEnergy(residuals, s0, unpack, slice(o_mu, o_g), order)
+    return SequenceEnergy(residuals, s0, unpack, slice(o_mu, o_g))
 
 
 def contact_gate(tracker: Tracker, terms: Sequence, start: TrackResult, options: RefineOptions) -> NDArray:
