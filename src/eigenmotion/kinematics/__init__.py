@@ -20,6 +20,7 @@ __all__ = [
     "forward_with_frames",
     "forward_with_jacobian",
     "jacobian_reference",
+    "offset_jacobian",
 ]
 
 
@@ -74,3 +75,22 @@ def forward_with_jacobian(
     pos, _, jac = run_kinematics(skel.kernel_arrays(), t, q, True)
     assert jac is not None
     return pos.reshape(batch + (skel.n_joints, 3)), jac.reshape(batch + (skel.n_joints, 3, 6 + skel.n_dofs))
+
+
+def offset_jacobian(skel: Skeleton, frames: NDArray) -> NDArray:
+    """d positions / d rest offsets of the non-root joints, (..., J, 3, 3 (J - 1)).
+
+    ``frames`` are the global joint frames (..., J, 3, 3) of :func:`forward_with_frames`. With
+    the BVH convention a joint sits at its parent plus the parent's frame times its offset, so
+    offset j moves joint j and everything below it by the parent's frame.
+    """
+    if skel.convention != "parent":
+        raise ValueError("offset derivatives need a skeleton with the parent (BVH) convention")
+    batch = frames.shape[:-3]
+    n = skel.n_joints
+    out = np.zeros(batch + (n, 3, 3 * (n - 1)))
+    for j in range(1, n):
+        p = int(skel.parents[j])
+        out[..., j, :, :] = out[..., p, :, :]
+        out[..., j, :, 3 * (j - 1) : 3 * j] = frames[..., p, :, :]
+    return out

@@ -2,11 +2,12 @@
 whole-sequence refinement."""
 
 from .lm import LMOptions, LMResult, levenberg_marquardt
-from .refine import RefineOptions, fit_global, refine
+from .refine import BodyFit, RefineOptions, fit_global, refine
 from .terms import Joint3DTerm, JointProjectionTerm
 from .window import Tracker, TrackerOptions, TrackResult
 
 __all__ = [
+    "BodyFit",
     "Joint3DTerm",
     "JointProjectionTerm",
     "LMOptions",

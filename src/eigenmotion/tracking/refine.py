@@ -25,9 +25,15 @@ to be on the floor (learned from the training motions), and the refinement asks 
 to stay still in proportion — unless the images show the foot moving. Under keypoint noise
 this is what pins the feet (and through the legs, the body's depth) down.
 
+The body does not change from frame to frame: given a :class:`BodyFit` (a prior over
+proportions and the person's height), the rest offsets of the skeleton are unknowns shared by
+all frames, estimated jointly with the motion (the person's own proportions, from the 2D
+observations alone).
+
 Every prior couples a frame with at most its two predecessors, so the Jacobian is sparse
 (its pattern is built once) and, with the unknowns ordered frame by frame, the normal
-equations are banded: they are solved by a banded Cholesky factorisation.
+equations are banded: they are solved by a banded Cholesky factorisation (bordered by the
+body's shared unknowns, through the band's Schur complement).
 """
 
 from __future__ import annotations
@@ -40,7 +46,8 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from ..cycles import CONTACT_POINTS
-from ..kinematics import forward, forward_with_jacobian
+from ..kinematics import forward, forward_with_frames, forward_with_jacobian, offset_jacobian
+from ..shape import BodyPrior, stature, stature_gradient, with_offsets
 from . import cues
 from .banded import FrameBlockJacobian, FrameLayout
 from .lm import LMOptions, levenberg_marquardt
@@ -93,6 +100,27 @@ class RefineOptions:
     chunk_overlap: int = 40
 
 
+@dataclass(frozen=True)
+class BodyFit:
+    """Estimate the body's proportions in the refinement: ``prior`` over proportions, the
+    person's ``height`` (m; None: unknown, the result is up to scale and the stature is held at
+    the prior's mean), ``sd_height`` how tightly the estimated stature keeps to it (m). People are nearly
+    symmetric: ``sd_symmetry`` (m) is the spread of a left offset about its right partner's
+    mirror image, ``sd_midline`` of the sideways offsets of the spine, neck and head (real
+    bodies: 2-7 mm and about 10 mm in the bundled subjects). A side view sees little of the
+    body's width; the two keep the far side's bones as long as the near side's."""
+
+    prior: BodyPrior
+    height: float | None = None
+    sd_height: float = 0.001
+    sd_symmetry: float | None = 0.006
+    sd_midline: float | None = 0.01
+
+    @property
+    def stature(self) -> float:
+        return self.prior.mean_stature if self.height is None else self.height
+
+
 def _difference_rows(n: int, width: int, offset: int, weight: NDArray, order: int):
     """COO entries of the rows w_c * (finite difference of ``order``) of x_j[c], j = order..n-1."""
     coeffs = {1: (1.0, -1.0), 2: (1.0, -2.0, 1.0)}[order]
@@ -131,6 +159,7 @@ class SequenceEnergy:
     s0: NDArray
     unpack: Callable
     mu_slice: slice
+    skeleton: Callable = lambda s: None  # the skeleton at ``s`` (with a BodyFit: its estimated offsets)
 
 
 ANCHOR_WEIGHT = 1e4  # square-root weight holding a chunk's first frames at the previous chunk's values
@@ -139,13 +168,14 @@ ANCHOR_WEIGHT = 1e4  # square-root weight holding a chunk's first frames at the 
 def sequence_energy(
     tracker: Tracker, terms: Sequence, start: TrackResult, options: RefineOptions, first: int = 0,
     last: int | None = None, anchor: int = 0, scales: Sequence[float] | None = None,
-    activity: NDArray | None = None, gate: NDArray | None = None,
+    activity: NDArray | None = None, gate: NDArray | None = None, body: BodyFit | None = None,
 ) -> SequenceEnergy:  # fmt: skip
     """Assemble the energy :func:`refine` minimises over frames ``first..last-1`` of a tracked
     sequence, starting from it (its joint-angle residual included); the first ``anchor``
     frames are held at their start values. ``scales`` (per term), ``activity`` and the contact
     ``gate`` (per frame of the whole sequence, see :func:`contact_gate`) are computed from the
-    whole sequence when not given."""
+    whole sequence when not given. With ``body``, the skeleton's rest offsets (starting from
+    the tracker's) are unknowns too, the last of the state."""
     o, to = options, tracker.opt
     last = len(start.mu) if last is None else last
     m, n, d = tracker.m, last - first, tracker.skel.n_dofs
@@ -155,12 +185,15 @@ def sequence_energy(
     o_mu = n_alpha
     o_g = o_mu + n
     o_d = o_g + 6 * n
-    n_state = o_d + (n * d if use_delta else 0)
+    o_s = o_d + (n * d if use_delta else 0)
+    n_shape = 3 * (tracker.skel.n_joints - 1) if body is not None else 0
+    n_state = o_s + n_shape
     frames = np.arange(first, last)
     alpha0 = start.alpha[first:last].mean(0) if o.global_style else start.alpha[first:last].reshape(-1)
     delta0 = start.angles[first:last] - tracker.model.pose(start.mu[first:last], start.alpha[first:last]).pose
     s0 = np.concatenate([alpha0, start.mu[first:last], start.g[first:last].reshape(-1)]
-                        + ([delta0.reshape(-1)] if use_delta else []))  # fmt: skip
+                        + ([delta0.reshape(-1)] if use_delta else [])
+                        + ([tracker.skel.offsets[1:].reshape(-1)] if body is not None else []))  # fmt: skip
 
     # ---- linear priors: A s - b, assembled once. Per-frame priors hold per 1 / prior_rate
     # seconds: reweighted by tw so that a second of motion carries the same prior weight at any
@@ -199,6 +232,27 @@ def sequence_energy(
         add((np.arange(n * d), o_d + np.arange(n * d), np.full(n * d, 1.0 / o.residual_sd), n * d))
         if o.sigma_residual_accel is not None:
             add(_difference_rows(n, d, o_d, np.full(d, fps**2 / o.sigma_residual_accel), 2))
+    if body is not None:
+        # proportions offsets / height ~ N(prior); near symmetry; the stature is a residual
+        h = body.stature
+        whiten = body.prior.whitening()
+        cols_s = o_s + np.arange(n_shape)
+        add((np.repeat(np.arange(n_shape), n_shape), np.tile(cols_s, n_shape), (whiten / h).reshape(-1), n_shape),
+            whiten @ body.prior.mean[1:].reshape(-1), per_frame=False)  # fmt: skip
+        names = tracker.skel.names
+        if body.sd_symmetry is not None:
+            pairs = [(j, names.index("r_" + nm[2:])) for j, nm in enumerate(names) if nm.startswith("l_")]
+            # (o_l - mirror(o_r)) / sd, mirror = x -> -x
+            left = np.array([3 * (j - 1) + c for j, _ in pairs for c in range(3)])
+            right = np.array([3 * (k - 1) + c for _, k in pairs for c in range(3)])
+            sign = np.tile([1.0, -1.0, -1.0], len(pairs))
+            rows_ = np.arange(len(left))
+            add((np.concatenate([rows_, rows_]), o_s + np.concatenate([left, right]),
+                 np.concatenate([np.ones(len(left)), sign]) / body.sd_symmetry, len(left)), per_frame=False)  # fmt: skip
+        if body.sd_midline is not None:
+            mid = [j for j, nm in enumerate(names) if j > 0 and nm[:2] not in ("l_", "r_")]
+            add((np.arange(len(mid)), o_s + np.array([3 * (j - 1) for j in mid]),
+                 np.full(len(mid), 1.0 / body.sd_midline), len(mid)), per_frame=False)  # fmt: skip
     if anchor > 0:
         held = np.concatenate(
             [np.arange(0 if o.global_style else m * anchor), o_mu + np.arange(anchor), o_g + np.arange(6 * anchor)]
@@ -223,8 +277,15 @@ def sequence_energy(
         alpha = np.tile(s[:m], (n, 1)) if o.global_style else s[:n_alpha].reshape(n, m)
         mu, g = s[o_mu:o_g], s[o_g:o_d].reshape(n, 6)
         pe = tracker.model.pose(mu, alpha)
-        angles = pe.pose + s[o_d:].reshape(n, d) if use_delta else pe.pose
+        angles = pe.pose + s[o_d:o_s].reshape(n, d) if use_delta else pe.pose
         return alpha, mu, g, pe, angles
+
+    def skeleton(s: NDArray):
+        if body is None:
+            return tracker.skel
+        offsets = np.zeros_like(tracker.skel.offsets)
+        offsets[1:] = s[o_s:].reshape(-1, 3)
+        return with_offsets(tracker.skel, offsets)
 
     # the state columns of each frame: alpha_t (or the shared alpha), mu_t, g_t, delta_t
     t_ = np.arange(n)[:, None]
@@ -233,11 +294,12 @@ def sequence_energy(
     if use_delta:
         col_blocks.append(o_d + d * t_ + np.arange(d))
     frame_cols = np.concatenate(col_blocks, axis=1)  # (n, P)
-    layout = FrameLayout(frame_cols, prior)
+    layout = FrameLayout(frame_cols, prior, n_shape)
+    n_pose = 6 + d
 
     def chain(jp: NDArray, pe) -> NDArray:
         """Per-frame derivatives (n, R, 6 + D) w.r.t. the pose -> w.r.t. the frame's state (n, R, P)."""
-        jt = jp[..., 6:]
+        jt = jp[..., 6:n_pose]
         parts = [jt @ pe.d_alpha, np.einsum("fnd,fd->fn", jt, pe.d_mu)[..., None], jp[..., :6]]
         return np.concatenate(parts + ([jt] if use_delta else []), axis=-1)
 
@@ -259,10 +321,14 @@ def sequence_energy(
 
     def residuals(s: NDArray, with_jac: bool):
         _, _, g, pe, angles = unpack(s)
+        skel = skeleton(s)
         if with_jac:
-            pos, jac = forward_with_jacobian(tracker.skel, g[:, :3], g[:, 3:], angles)
+            pos, jac = forward_with_jacobian(skel, g[:, :3], g[:, 3:], angles)
+            if body is not None:  # the terms see the offsets' derivatives as extra pose columns
+                _, glob = forward_with_frames(skel, g[:, :3], g[:, 3:], angles)
+                jac = np.concatenate([jac, offset_jacobian(skel, glob)], axis=-1)
         else:
-            pos, jac = forward(tracker.skel, g[:, :3], g[:, 3:], angles), None
+            pos, jac = forward(skel, g[:, :3], g[:, 3:], angles), None
         res = [prior @ s - prior_b]
         blocks: list[tuple] = []
         for term, scale in zip(terms, scales, strict=True):
@@ -270,21 +336,30 @@ def sequence_energy(
             c = ratio * scale
             res.append(c * r.reshape(-1))
             if with_jac:
-                blocks.append(("frame", c * chain(jp, pe)))
+                blocks.append(("frame", c * chain(jp, pe)) + ((c * jp[..., n_pose:],) if body is not None else ()))
         if contact is not None:
             pts, w = contact
             x = pos[:, pts].reshape(n, -1)
             res.append((w * (x[1:] - x[:-1])).reshape(-1))
             if with_jac:
                 assert jac is not None
-                jc = chain(jac[:, pts].reshape(n, len(pts) * 3, -1), pe)
-                blocks.append(("pair", -jc[:-1] * w[..., None], jc[1:] * w[..., None]))
+                jfull = jac[:, pts].reshape(n, len(pts) * 3, -1)
+                jc = chain(jfull, pe)
+                pair: tuple = ("pair", -jc[:-1] * w[..., None], jc[1:] * w[..., None])
+                if body is not None:
+                    js = jfull[..., n_pose:]
+                    pair += ((js[1:] - js[:-1]) * w[..., None],)
+                blocks.append(pair)
+        if body is not None:  # the stature, a function of the bone lengths
+            res.append(np.array([(stature(skel) - body.stature) / body.sd_height]))
+            if with_jac:
+                blocks.append(("shared", stature_gradient(skel.offsets)[1:].reshape(1, -1) / body.sd_height))
         if not with_jac:
             return np.concatenate(res), None
         jac_blocks = FrameBlockJacobian(layout, blocks)
         return np.concatenate(res), (jac_blocks.tosparse() if o.global_style else jac_blocks)
 
-    return SequenceEnergy(residuals, s0, unpack, slice(o_mu, o_g))
+    return SequenceEnergy(residuals, s0, unpack, slice(o_mu, o_g), skeleton)
 
 
 def contact_gate(tracker: Tracker, terms: Sequence, start: TrackResult, options: RefineOptions) -> NDArray:
@@ -306,19 +381,34 @@ def whole_sequence_scales(tracker: Tracker, terms: Sequence, start: TrackResult,
 
 
 def refine(
-    tracker: Tracker, terms: Sequence, start: TrackResult, options: RefineOptions = RefineOptions()
-) -> TrackResult:
+    tracker: Tracker, terms: Sequence, start: TrackResult, options: RefineOptions = RefineOptions(),
+    body: BodyFit | None = None,
+) -> TrackResult:  # fmt: skip
     """Refine a tracked sequence over all its frames at once (see the module notes).
 
     Returns a new :class:`TrackResult` (``angles`` include the residual); ``start`` is returned
-    unchanged when the refinement fails to produce a finite solution.
+    unchanged when the refinement fails to produce a finite solution. With ``body`` the
+    skeleton's offsets are estimated too (the result's ``skeleton``); a sequence longer than a
+    chunk has them estimated on its first chunk, then is refined with them.
     """
     o = options
     n = len(start.mu)
+    if body is not None and o.global_style:
+        raise ValueError("estimating the body needs per-frame styles, not the global mode")
+    chunk = max(o.chunk_frames, 2 * o.chunk_overlap + 4)
+    if body is not None and n > chunk:
+        first = np.arange(chunk)
+        part = replace(start, alpha=start.alpha[first], mu=start.mu[first], g=start.g[first],
+                       angles=start.angles[first], joints3d=start.joints3d[first], cost=start.cost[first],
+                       iterations=start.iterations[first])  # fmt: skip
+        est = refine(tracker, [term.subset(first) for term in terms], part, o, body).skeleton
+        joints = forward(est, start.g[:, :3], start.g[:, 3:], start.angles)
+        return refine(tracker.with_skeleton(est), terms, replace(start, skeleton=est, joints3d=joints), o)
     activity = tracker.limb_activity(terms, n, start.fps) if tracker.model.cyclic else None
     current = start
     rounds = max(1, o.noise_rounds) if o.estimate_noise else 1
     for k in range(rounds):
+        tracker = tracker.with_skeleton(current.skeleton)
         # the noise level is re-estimated from each round's fit: the window's residuals hold
         # its misfit too, so the first estimate is an upper bound
         scales = whole_sequence_scales(tracker, terms, current, o)
@@ -328,22 +418,26 @@ def refine(
         # window's restart); the later rounds ask for the smoothness
         loose = o.loose_first_round and k == 0 and rounds > 1
         ok = replace(o, sigma_residual_accel=None) if loose else o
-        solved = _solve_chunks(tracker, terms, current, ok, scales, activity, gate)
+        solved = _solve_chunks(tracker, terms, current, ok, scales, activity, gate, body)
         if solved is None:
             return start if current is start else current
         current = solved
     return current
 
 
-def _solve_chunks(tracker, terms, start: TrackResult, o: RefineOptions, scales, activity, gate) -> TrackResult | None:
-    """One refinement of every frame, chunk by chunk; None when the solve is not finite."""
+def _solve_chunks(
+    tracker, terms, start: TrackResult, o: RefineOptions, scales, activity, gate, body=None
+) -> TrackResult | None:
+    """One refinement of every frame, chunk by chunk (with ``body``: in one); None when the
+    solve is not finite."""
     n = len(start.mu)
     chunk = max(o.chunk_frames, 2 * o.chunk_overlap + 4)
     current, first, cost = start, 0, 0.0
+    skel = tracker.skel
     while True:
-        last = n if o.global_style or n - first <= chunk else first + chunk
+        last = n if o.global_style or body is not None or n - first <= chunk else first + chunk
         anchor = 0 if first == 0 else 2
-        energy = sequence_energy(tracker, terms, current, o, first, last, anchor, scales, activity, gate)
+        energy = sequence_energy(tracker, terms, current, o, first, last, anchor, scales, activity, gate, body)
         lm_options = LMOptions(max_iterations=o.iterations, tolerance=o.tolerance)
         sol = levenberg_marquardt(energy.fun, energy.s0, lm_options)
         if not np.all(np.isfinite(sol.x)):
@@ -352,6 +446,7 @@ def _solve_chunks(tracker, terms, start: TrackResult, o: RefineOptions, scales, 
         if not tracker.model.cyclic:  # the acyclic phase lives in [0, 1]
             s[energy.mu_slice] = np.clip(s[energy.mu_slice], 0.0, 1.0)
         alpha, mu, g, _, angles = energy.unpack(s)
+        skel = energy.skeleton(s)
         part = slice(first, last)
         current = replace(
             current,
@@ -362,8 +457,8 @@ def _solve_chunks(tracker, terms, start: TrackResult, o: RefineOptions, scales, 
         if last == n:
             break
         first = last - o.chunk_overlap
-    joints = forward(tracker.skel, current.g[:, :3], current.g[:, 3:], current.angles)
-    return replace(current, joints3d=joints, cost=np.full(n, cost / n))
+    joints = forward(skel, current.g[:, :3], current.g[:, 3:], current.angles)
+    return replace(current, joints3d=joints, cost=np.full(n, cost / n), skeleton=skel)
 
 
 def _put(whole: NDArray, part: slice, values: NDArray) -> NDArray:

@@ -9,6 +9,7 @@ case at the wrap. After solving, frame t's estimate is committed and the window 
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
@@ -116,6 +117,16 @@ class Tracker:
         self.m = model.n_components
         lam = model.pca.eigenvalues_[: self.m]
         self._sd_alpha = np.sqrt(lam)
+
+    def with_skeleton(self, skeleton: Skeleton) -> Tracker:
+        """The same tracker (model, options) for a body with other rest offsets."""
+        if skeleton is self.skel:
+            return self
+        if skeleton.n_dofs != self.skel.n_dofs:
+            raise ValueError("skeleton and model have different joint-angle counts")
+        other = copy.copy(self)
+        other.skel = skeleton
+        return other
 
     # ---------------------------------------------------------------- pieces
     def _pose(self, mu: NDArray, alpha: NDArray, g: NDArray, with_jac: bool):

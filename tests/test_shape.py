@@ -1,0 +1,137 @@
+"""Body proportions: the prior, the stature, the offsets' derivatives, the bordered band solve,
+and their estimation in the whole-sequence refinement."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from eigenmotion.kinematics import forward, forward_with_frames, offset_jacobian
+from eigenmotion.retarget.canonical import canonical_skeleton
+from eigenmotion.shape import BodyPrior, check_height, stature, stature_gradient, with_offsets
+from eigenmotion.tracking import BodyFit, JointProjectionTerm, RefineOptions, Tracker, TrackerOptions
+from eigenmotion.tracking.banded import FrameBlockJacobian, FrameLayout
+from eigenmotion.tracking.refine import sequence_energy
+from tests.test_refine import _walk
+
+
+def _prior(seed=0, n=6) -> BodyPrior:
+    """A prior from randomly perturbed template bodies of different heights."""
+    rng = np.random.default_rng(seed)
+    base = canonical_skeleton()
+    skels = [
+        with_offsets(base, base.offsets * rng.uniform(0.9, 1.1) * (1 + 0.03 * rng.normal(size=(19, 1))))
+        for _ in range(n)
+    ]
+    return BodyPrior.from_skeletons(skels, [f"s{k}" for k in range(n)])
+
+
+def test_stature_is_linear_in_the_lengths_and_ignores_offset_directions():
+    skel = canonical_skeleton()
+    h = stature(skel)
+    assert 1.5 < h < 1.9
+    # turning an offset (a direction is not a body property) keeps the stature
+    off = skel.offsets.copy()
+    off[2] = np.linalg.norm(off[2]) * np.array([0.0, -0.8, 0.6])
+    assert stature(with_offsets(skel, off)) == pytest.approx(h)
+    # scaling every bone scales the stature without its allowance
+    assert stature(with_offsets(skel, skel.offsets * 1.1)) - 0.1 == pytest.approx(1.1 * (h - 0.1))
+
+
+def test_prior_mean_skeleton_has_the_asked_height_and_round_trips(tmp_path):
+    prior = _prior()
+    for h in (1.5, 1.8):
+        assert stature(prior.skeleton(h)) == pytest.approx(h)
+    off = prior.offsets(1.7)
+    grad = stature_gradient(off)
+    d = np.random.default_rng(5).normal(size=off.shape) * 1e-6
+    d[0] = 0
+    assert stature(off + d) - stature(off - d) == pytest.approx(2 * np.sum(grad * d), rel=1e-5)
+    loaded = BodyPrior.load(prior.save(tmp_path / "p.npz"))
+    np.testing.assert_allclose(loaded.cov, prior.cov)
+    assert loaded.subjects == prior.subjects
+    w = prior.whitening()
+    inv = np.linalg.inv(prior.cov)
+    np.testing.assert_allclose(w.T @ w, inv, rtol=1e-6, atol=1e-8 * np.abs(inv).max())
+
+
+def test_bad_heights_and_files_are_refused(tmp_path):
+    for bad in (0.0, -1.0, np.nan, 5.0):
+        with pytest.raises(ValueError, match="height"):
+            check_height(bad)
+    (tmp_path / "x.npz").write_bytes(b"not a file")
+    with pytest.raises(ValueError, match="body prior"):
+        BodyPrior.load(tmp_path / "x.npz")
+    with pytest.raises(ValueError, match="two skeletons"):
+        BodyPrior.from_skeletons([canonical_skeleton()])
+
+
+def test_offset_jacobian_matches_finite_differences():
+    skel = canonical_skeleton()
+    rng = np.random.default_rng(1)
+    g = rng.normal(size=(3, 6)) * 0.3
+    angles = rng.normal(size=(3, skel.n_dofs)) * 0.3
+    _, frames = forward_with_frames(skel, g[:, :3], g[:, 3:], angles)
+    jac = offset_jacobian(skel, frames)
+    num = np.zeros_like(jac)
+    for k in range(3 * (skel.n_joints - 1)):
+        d = np.zeros((skel.n_joints, 3))
+        d[1 + k // 3, k % 3] = 1e-6
+        plus = forward(with_offsets(skel, skel.offsets + d), g[:, :3], g[:, 3:], angles)
+        minus = forward(with_offsets(skel, skel.offsets - d), g[:, :3], g[:, 3:], angles)
+        num[..., k] = (plus - minus) / 2e-6
+    np.testing.assert_allclose(jac, num, atol=1e-8)
+
+
+def test_bordered_band_solve_matches_a_dense_solve():
+    """Frame unknowns (a band) plus shared unknowns (the border): the Schur complement solve
+    equals the dense one, for unknowns stored out of frame order."""
+    rng = np.random.default_rng(2)
+    n, p, s_ = 5, 3, 2
+    n_state = n * p + s_
+    perm = rng.permutation(n * p)
+    frame_cols = perm.reshape(n, p)
+    const = sp.csr_matrix(np.eye(n_state) * 0.5)  # e.g. priors on every unknown
+    layout = FrameLayout(frame_cols, const, s_)
+    frame_block = ("frame", rng.normal(size=(n, 4, p)), rng.normal(size=(n, 4, s_)))
+    pair_block = (
+        "pair",
+        rng.normal(size=(n - 1, 2, p)),
+        rng.normal(size=(n - 1, 2, p)),
+        rng.normal(size=(n - 1, 2, s_)),
+    )
+    shared_block = ("shared", rng.normal(size=(3, s_)))
+    jac = FrameBlockJacobian(layout, [frame_block, shared_block, pair_block])
+    dense = jac.toarray()
+    r = rng.normal(size=dense.shape[0])
+    h, g = jac.normal_equations(r)
+    np.testing.assert_allclose(g, dense.T @ r)
+    np.testing.assert_allclose(h.diagonal(), np.diag(dense.T @ dense))
+    damping = rng.random(n_state)
+    x = h.solve(damping, g)
+    np.testing.assert_allclose(x, np.linalg.solve(dense.T @ dense + np.diag(damping), g), rtol=1e-8)
+
+
+@pytest.mark.parametrize("contact", [True, False])
+def test_sequence_energy_with_the_body_matches_finite_differences(contact):
+    model, truth, cam, mu, g = _walk(n=8, contact=contact)
+    kp = cam.project(truth) + np.random.default_rng(2).normal(size=(8, 19, 2))
+    term = JointProjectionTerm(cam, kp, np.arange(19))
+    prior = _prior()
+    tracker = Tracker(model, prior.skeleton(1.7), options=TrackerOptions(components=None))
+    start = tracker.track([term], 8, 30.0, mu0=mu, g0=g)
+    energy = sequence_energy(tracker, [term], start, RefineOptions(), body=BodyFit(prior, 1.75))
+    n_shape = 3 * 18
+    assert len(energy.s0) == 8 * (3 + 1 + 6 + model.skeleton.n_dofs) + n_shape
+    s = energy.s0 + np.random.default_rng(3).normal(size=len(energy.s0)) * 0.01
+    _, jac = energy.fun(s, True)
+    assert jac is not None
+    dense = jac.toarray()
+    num = np.zeros_like(dense)
+    for k in range(len(s)):
+        d = np.zeros(len(s))
+        d[k] = 1e-6
+        num[:, k] = (energy.fun(s + d, False)[0] - energy.fun(s - d, False)[0]) / 2e-6
+    np.testing.assert_allclose(dense, num, atol=1e-4 * np.abs(dense).max())
+    assert np.abs(num[:, -n_shape:]).max() > 0  # the offsets do move the residuals
