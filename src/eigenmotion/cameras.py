@@ -31,6 +31,9 @@ class Camera:
     dist : ndarray, shape (5,), optional
         OpenCV distortion ``k1, k2, p1, p2, k3`` (shorter vectors are zero-padded).
     name : str
+    posed : bool
+        False for a camera known by its intrinsics only (a file without R and t): its pose is
+        a placeholder, to be estimated (:mod:`eigenmotion.shape.ground`).
     """
 
     K: NDArray
@@ -40,6 +43,7 @@ class Camera:
     height: int = 480
     dist: NDArray | None = None
     name: str = "cam"
+    posed: bool = True
 
     def __post_init__(self) -> None:
         k = np.asarray(self.K, float)
@@ -139,4 +143,6 @@ class Camera:
              "width": self.width, "height": self.height}  # fmt: skip
         if self.dist is not None:
             d["dist"] = self.dist.tolist()
+        if not self.posed:
+            d["posed"] = False
         return d

@@ -12,11 +12,12 @@ import numpy as np
 
 from .. import data
 from ..cameras import Camera
+from ..errors import MotionFileError
 from ..evaluation import aggregate, evaluate_sequence
 from ..io import find_motion_files, load_motion, read_camera, write_bvh
 from ..models import MotionModel, learn
 from ..recognition import StyleClassifier, segment_labels
-from ..tracking import RefineOptions, TrackerOptions, refine
+from ..tracking import RefineOptions, TrackerOptions
 
 
 def motion_summary(path: Path) -> dict:
@@ -193,10 +194,11 @@ def _evaluate(args) -> int:
         seq, _ = evaluate_sequence(
             model, f, _tracker_options(args), joints=args.joints, noise_px=args.noise_px, drop=args.drop,
             seed=args.seed, view=args.view, skeleton=args.skeleton, every=args.every, global_style=args.global_style,
-            refinement=_refinement(args),
+            refinement=_refinement(args), camera=args.camera, focal_scale=args.focal_scale, elevation=args.elevation,
         )  # fmt: skip
         results.append(seq)
-        print(f"{f.name}: {seq.frames} frames, 2D {seq.mean_2d_px:.2f} px, 3D {seq.mean_3d_mm:.1f} mm, "
+        print(f"{f.name}: {seq.frames} frames, 2D {seq.mean_2d_px:.2f} px, 3D {seq.mean_3d_mm:.1f} mm "
+              f"(MPJPE {seq.mpjpe_mm:.1f}, PA-MPJPE {seq.pa_mpjpe_mm:.1f}), "
               f"angle {seq.mean_angle_rad:.3f} rad, {seq.frames / seq.seconds:.0f} frames/s"
               + (f", re-initialised at frames {seq.reinitialised[:10]}" if seq.reinitialised else ""))  # fmt: skip
         if args.output:
@@ -204,8 +206,11 @@ def _evaluate(args) -> int:
             out.mkdir(parents=True, exist_ok=True)
             np.savez(out / f"{f.name.split('.')[0]}.npz", **seq.arrays)
     summary = aggregate(results)
-    print(f"mean over {summary['frames']} frames: 2D {summary['mean_2d_px']:.2f} px, 3D {summary['mean_3d_mm']:.1f} mm, "
+    print(f"mean over {summary['frames']} frames: 2D {summary['mean_2d_px']:.2f} px, 3D {summary['mean_3d_mm']:.1f} mm "
+          f"(MPJPE {summary['mpjpe_mm']:.1f}, PA-MPJPE {summary['pa_mpjpe_mm']:.1f}), "
           f"angle {summary['mean_angle_rad']:.3f} rad, {summary['fps']:.0f} frames/s")  # fmt: skip
+    print(f"inputs: skeleton {args.skeleton}, camera {args.camera}"
+          + (f" (focal x {args.focal_scale:g})" if args.focal_scale != 1.0 else ""))  # fmt: skip
     if args.json:
         Path(args.json).write_text(json.dumps(summary, indent=2))
     return 0
@@ -238,7 +243,14 @@ def register_evaluate(sub) -> None:
     p.add_argument("--drop", type=float, default=0.0, help="fraction of 2D joints dropped at random")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--view", choices=["side", "front", "diagonal", "back"], default="side")
-    p.add_argument("--skeleton", choices=["own", "model"], default="own", help="bone lengths used by the tracker")
+    p.add_argument("--skeleton", choices=["own", "model", "estimated"], default="own",
+                   help="the tracker's body: the subject's own bones (lab), the model's mean skeleton, or "
+                   "proportions estimated from the 2D joints with only the subject's height given")  # fmt: skip
+    p.add_argument("--camera", choices=["full", "intrinsics", "guess"], default="full",
+                   help="what the tracker knows of the camera: everything, the intrinsics only (pose estimated from "
+                   "the person), or nothing (intrinsics guessed from the image size)")  # fmt: skip
+    p.add_argument("--focal-scale", type=float, default=1.0, help="multiply the focal length given to the tracker")
+    p.add_argument("--elevation", type=float, default=0.0, help="raise the virtual camera to look down (degrees)")
     p.add_argument("--every", type=int, default=1, help="use every k-th frame")
     p.add_argument("--global", dest="global_style", action="store_true", help="refine with one style for the sequence")
     p.add_argument("--json")
@@ -246,30 +258,81 @@ def register_evaluate(sub) -> None:
     p.set_defaults(run=_evaluate)
 
 
+def _camera_for(args, image_size: tuple[int, int] | None) -> tuple[Camera, list[str]]:
+    """The camera file's camera, or one with guessed intrinsics; and what was guessed."""
+    from ..shape.ground import GUESS_FOV_DEG, guess_intrinsics
+
+    if args.camera:
+        return read_camera(args.camera), []
+    if image_size is None:
+        raise ValueError("without --camera the image size is needed: give --image-size WxH (or --video)")
+    w, h = image_size
+    k = guess_intrinsics(w, h)
+    note = (f"no camera given: intrinsics guessed for a {w}x{h} image ({GUESS_FOV_DEG:.0f} deg across its longer "
+            f"side, focal {k[0, 0]:.0f} px); give --camera for better depth")  # fmt: skip
+    return Camera(k, np.eye(3), np.zeros(3), w, h, posed=False), [note]
+
+
+def _image_size(text: str | None) -> tuple[int, int] | None:
+    if text is None:
+        return None
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise ValueError(f"--image-size must be WIDTHxHEIGHT (e.g. 1920x1080), got {text!r}") from None
+    if w <= 0 or h <= 0:
+        raise ValueError(f"--image-size must be positive, got {text!r}")
+    return w, h
+
+
+def check_upright(result, camera: Camera, where: str) -> None:
+    """A clear error when the tracked person stands upside down or behind the camera (a
+    camera pose that does not fit the world the tracker expects: y up, floor at y = 0)."""
+    from ..retarget import CANONICAL_JOINTS
+
+    j = {n: i for i, n in enumerate(CANONICAL_JOINTS)}
+    axis = result.joints3d[:, j["neck"]] - 0.5 * (result.joints3d[:, j["l_ankle"]] + result.joints3d[:, j["r_ankle"]])
+    up = float(np.median(axis[:, 1] / np.maximum(np.linalg.norm(axis, axis=1), 1e-9)))
+    depth = float(np.median(camera.to_camera(result.joints3d[:, 0])[:, 2]))
+    if depth <= 0:
+        raise MotionFileError("the camera's pose puts the person behind the camera; check R and t "
+                              "(x_cam = R x_world + t), or give the intrinsics only", where)  # fmt: skip
+    if up < 0.5:
+        raise MotionFileError(f"with this camera pose the person is not upright (body axis {np.degrees(np.arccos(np.clip(up, -1, 1))):.0f} deg "
+                              "from the world's +y); the tracker's world is y up with the floor at y = 0: check R, "
+                              "or give the intrinsics only (the pose is then estimated)", where)  # fmt: skip
+
+
 def _track(args) -> int:
-    from ..evaluation.protocol import scale_skeleton
     from ..io.keypoints import read_keypoints
-    from ..tracking import JointProjectionTerm, Tracker
+    from ..shape import BodyPrior, check_height
+    from ..tracking import BodyFit, JointProjectionTerm
+    from ..tracking.pipeline import track_observations
 
     if args.frames and args.video:
         raise ValueError("give the video's frames either as --frames DIR or as --video FILE, not both")
+    height = None if args.height is None else check_height(args.height, "--height")
+    if args.camera_height is not None and not 0.05 <= args.camera_height <= 100:
+        raise ValueError(
+            f"--camera-height must be the camera's height above the floor in metres, got {args.camera_height}"
+        )
     model = MotionModel.load(args.model)
-    cam = read_camera(args.camera)
+    image_size = _image_size(args.image_size)
+    info = None
+    if args.video:
+        from ..io.video import video_info
+
+        info = video_info(args.video)
+        image_size = image_size or (info["width"], info["height"])
+    cam, notes = _camera_for(args, image_size)
+    estimate_pose = args.estimate_camera or not cam.posed
     kp = read_keypoints(args.keypoints, args.layout, image_size=(cam.width, cam.height))
     kp.check_image(cam.width, cam.height, args.keypoints)
     if kp.missing_frames:
         print(f"warning: {len(kp.missing_frames)} frames without a detection (first {kp.missing_frames[:5]}); "
               "tracked through by the motion model", file=sys.stderr)  # fmt: skip
-    skel = model.skeleton
-    if args.height:
-        skel = scale_skeleton(skel, args.height / float(np.ptp(skel.rest_positions()[:, 1])))
-    term = JointProjectionTerm(cam, kp.points, kp.joints, kp.confidence, huber_px=args.robust)
-    tracker = Tracker(model, skel, _tracker_options(args))
     fps = args.fps
-    if args.video:
-        from ..io.video import video_info
-
-        info = video_info(args.video)
+    if info is not None:
         if (info["width"], info["height"]) != (cam.width, cam.height):
             print(f"warning: {args.video} is {info['width']}x{info['height']}, the camera {cam.width}x{cam.height}",
                   file=sys.stderr)  # fmt: skip
@@ -278,20 +341,52 @@ def _track(args) -> int:
                   file=sys.stderr)  # fmt: skip
         fps = fps or info["fps"]
     fps = fps or 30.0
-    result = tracker.track([term], len(kp.points), fps, progress=_progress("tracking"))
-    if (refinement := _refinement(args)) is not None:
-        result = refine(tracker, [term], result, refinement)
+    refinement = _refinement(args)
+    skeleton = None
+    body = None
+    if args.skeleton == "model" or refinement is None:
+        from ..evaluation.protocol import scale_skeleton
+        from ..shape import stature
+
+        skeleton = model.skeleton
+        if height:
+            skeleton = scale_skeleton(skeleton, (height - 0.1) / (stature(skeleton) - 0.1))
+    else:
+        body = BodyFit(BodyPrior.bundled(), height)
+
+    def terms(camera: Camera) -> list:
+        return [JointProjectionTerm(camera, kp.points, kp.joints, kp.confidence, huber_px=args.robust)]
+
+    out_seq = track_observations(
+        model, terms, len(kp.points), fps, cam, estimate_pose=estimate_pose, skeleton=skeleton, body=body,
+        camera_height=args.camera_height, options=_tracker_options(args), refinement=refinement,
+        progress=_progress("tracking"),
+    )  # fmt: skip
+    result, cam = out_seq.result, out_seq.camera
+    check_upright(result, cam, args.camera or "camera")
+    notes += out_seq.notes
+    if out_seq.up_to_scale:
+        notes.append("neither --height nor --camera-height given and the camera's pose unknown: the result is "
+                     "up to scale (the body at the mean height of the bundled people)")  # fmt: skip
+    term = terms(cam)[0]
     out = Path(args.output)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_bvh(result.motion(), out.with_suffix(".bvh"))
     np.savez(out.with_suffix(".npz"), alpha=result.alpha, mu=result.mu, g=result.g, joints3d=result.joints3d,
-             joint_names=np.array(result.skeleton.names), cost=result.cost, reinitialised=np.array(result.reinitialised))  # fmt: skip
+             joint_names=np.array(result.skeleton.names), cost=result.cost, reinitialised=np.array(result.reinitialised),
+             offsets=result.skeleton.offsets)  # fmt: skip
     summary = {
         "frames": len(result.mu), "fps": fps, "layout": kp.layout, "missing_frames": kp.missing_frames,
         "reinitialised_frames": result.reinitialised, "mean_cost_px2": float(result.cost.mean()),
+        "camera": cam.to_dict(), "camera_estimated": out_seq.camera_estimated, "intrinsics_guessed": not args.camera,
+        "body": {"estimated": out_seq.body_estimated, "stature_m": round(out_seq.stature, 4),
+                 "up_to_scale": out_seq.up_to_scale, "offsets": result.skeleton.offsets.round(5).tolist()},
+        "notes": notes,
         "alpha": result.alpha.tolist(), "mu": result.mu.tolist(), "g": result.g.tolist(),
         "joints3d": result.joints3d.round(5).tolist(), "cost": result.cost.tolist(),
     }  # fmt: skip
+    for note in notes:
+        print(f"note: {note}", file=sys.stderr)
     if "+" in model.activity:  # a multi-activity model: which activity, frame by frame
         segments = segment_labels(StyleClassifier.from_model(model, by="activity"), result.alpha, fps)
         summary["activity_segments"] = [{"activity": g.label, "start": g.start, "end": g.end} for g in segments]
@@ -324,11 +419,18 @@ def register_track(sub) -> None:
     p = sub.add_parser("track", help="track 2D keypoints (COCO-17, OpenPose BODY_25, MediaPipe-33) in 3D")
     p.add_argument("model")
     p.add_argument("--keypoints", required=True, help="keypoint JSON file (or folder of OpenPose JSON)")
-    p.add_argument("--camera", required=True, help="camera file (.json, OpenCV .yml, .toml rig)")
+    p.add_argument("--camera", help="camera file (.json, OpenCV .yml, .toml rig); with only K (no R, t) its pose is "
+                   "estimated from the person; without a file the intrinsics are guessed from the image size")  # fmt: skip
+    p.add_argument("--image-size", help="WIDTHxHEIGHT of the images, when there is no --camera or --video")
+    p.add_argument("--estimate-camera", action="store_true",
+                   help="use only the camera's intrinsics: estimate its pitch, roll and height from the person")  # fmt: skip
+    p.add_argument("--camera-height", type=float, help="the camera's height above the floor (m), when known")
+    p.add_argument("--skeleton", choices=["estimated", "model"], default="estimated",
+                   help="body proportions estimated from the keypoints (default), or the model's mean skeleton")  # fmt: skip
     p.add_argument("-o", "--output", required=True, help="output path prefix")
     p.add_argument("--layout", choices=["coco17", "body25", "mediapipe33"])
     p.add_argument("--fps", type=float, help="frame rate of the keypoints (default: the video's, else 30)")
-    p.add_argument("--height", type=float, help="subject height (m) to scale the model's skeleton")
+    p.add_argument("--height", type=float, help="the person's height (m): fixes the scale of the estimated body")
     p.add_argument("--robust", type=float, default=None, metavar="PX", help="Huber loss threshold (pixels)")
     p.add_argument("--overlay", action="store_true", help="also write an overlay strip PNG")
     p.add_argument("--frames", help="folder of the video's frames (.png/.jpg): overlay drawn on them, one PNG each")

@@ -4,6 +4,16 @@ Each sequence is projected through a virtual 640x480 camera that sees the whole 
 with the root at the image centre at mid-sequence; the tracker runs on those 2D joints (with
 optional noise and dropped joints); errors are measured against the file's own positions of
 every joint the canonical body model maps to, so retargeting error counts too.
+
+What the tracker is given is stated by two settings, so that figures can be compared:
+``skeleton`` — ``"own"`` (the subject's exact bones: the lab protocol), ``"model"`` (the
+model's mean skeleton, scaled from the floor) or ``"estimated"`` (proportions estimated from
+the 2D joints against a body prior that leaves the subject out, only the subject's height
+given, as a user would measure it); ``camera`` — ``"full"`` (intrinsics and pose),
+``"intrinsics"`` (the pose estimated from the person) or ``"guess"`` (intrinsics guessed
+from the image size too). Errors are measured in the camera's coordinates (the pose of an
+estimated camera about the vertical is arbitrary): the absolute 3D error, the pelvis-aligned
+MPJPE and the Procrustes-aligned PA-MPJPE (per frame: rotation, translation and scale).
 """
 
 from __future__ import annotations
@@ -23,21 +33,28 @@ from ..kinematics import forward_with_frames
 from ..models import MotionModel
 from ..motion import Motion
 from ..retarget import CANONICAL_JOINTS, FAMILY_MAPS, retarget, source_points
+from ..shape import BodyPrior, stature
+from ..shape.ground import guess_intrinsics
 from ..skeleton import Skeleton
 from ..tracking import JointProjectionTerm, Tracker, TrackerOptions, TrackResult
-from ..tracking.refine import RefineOptions, fit_global, refine
+from ..tracking.pipeline import track_observations
+from ..tracking.refine import BodyFit, RefineOptions, fit_global, refine
 
 REFINEMENT = RefineOptions()  # evaluate's default: the whole-sequence refinement after the window
 PAPER9 = ("l_ankle", "r_ankle", "l_knee", "r_knee", "chest", "head", "l_shoulder", "l_elbow", "l_wrist")
 VIEWS = {"side": 90.0, "front": 0.0, "diagonal": 45.0, "back": 180.0}
+SKELETONS = ("own", "model", "estimated")
+CAMERAS = ("full", "intrinsics", "guess")
 
 
 def virtual_camera(points: NDArray, view: str | float = "side", width: int = 640, height: int = 480,
-                   focal: float = 600.0, margin: float = 0.05) -> Camera:  # fmt: skip
+                   focal: float = 600.0, margin: float = 0.05, elevation: float = 0.0) -> Camera:  # fmt: skip
     """A camera whose image holds every point of the sequence, the root centred at mid-sequence.
 
     ``view`` is the angle (degrees) between the viewing direction and the direction of travel:
     ``"side"`` (90), ``"front"`` (0, facing the subject), ``"diagonal"`` (45), ``"back"``.
+    ``elevation`` (degrees) raises the camera to look down at the root by that angle (0: level,
+    at the root's height).
     """
     angle = np.deg2rad(VIEWS[view] if isinstance(view, str) else float(view))
     root = points[:, 0]
@@ -55,6 +72,9 @@ def virtual_camera(points: NDArray, view: str | float = "side", width: int = 640
     up = np.array([0.0, 1.0, 0.0])
     # viewing direction: rotate "towards the subject from the front" (-d) by the view angle about up
     view_dir = Rotation.from_rotvec(up * angle).apply(-d)
+    if elevation:  # tilt the viewing direction downwards about the horizontal axis across it
+        across = np.cross(view_dir, up)
+        view_dir = Rotation.from_rotvec(-across / np.linalg.norm(across) * np.deg2rad(elevation)).apply(view_dir)
     lo, hi = 0.5, 200.0
     for _ in range(60):
         dist = 0.5 * (lo + hi)
@@ -72,6 +92,10 @@ def virtual_camera(points: NDArray, view: str | float = "side", width: int = 640
 
 @dataclass
 class SequenceResult:
+    """One tracked sequence's errors: 2D (px), absolute 3D, pelvis-aligned (MPJPE) and
+    Procrustes-aligned (PA-MPJPE) 3D (mm), joint angle (rad); ``inputs`` says what the
+    tracker was given (skeleton, camera) and what it estimated."""
+
     path: str
     frames: int
     fps: float
@@ -81,10 +105,38 @@ class SequenceResult:
     seconds: float
     reinitialised: list[int] = field(default_factory=list)
     arrays: dict = field(default_factory=dict, repr=False)
+    mpjpe_mm: float = float("nan")
+    pa_mpjpe_mm: float = float("nan")
+    inputs: dict = field(default_factory=dict)
 
     def summary(self) -> dict:
-        return {k: getattr(self, k) for k in ("path", "frames", "fps", "mean_2d_px", "mean_3d_mm",
-                                               "mean_angle_rad", "seconds", "reinitialised")}  # fmt: skip
+        return {k: getattr(self, k) for k in ("path", "frames", "fps", "mean_2d_px", "mean_3d_mm", "mpjpe_mm",
+                                               "pa_mpjpe_mm", "mean_angle_rad", "seconds", "reinitialised",
+                                               "inputs")}  # fmt: skip
+
+
+def procrustes_aligned(pred: NDArray, truth: NDArray) -> NDArray:
+    """``pred`` (T, J, 3) aligned frame by frame to ``truth`` by the similarity (rotation,
+    translation, scale) that minimises the squared distances."""
+    mp, mt = pred.mean(1, keepdims=True), truth.mean(1, keepdims=True)
+    a, b = pred - mp, truth - mt
+    u, sv, vt = np.linalg.svd(np.swapaxes(a, 1, 2) @ b)
+    d = np.sign(np.linalg.det(u @ vt))
+    sv = sv.copy()
+    sv[:, -1] *= d
+    u = u.copy()
+    u[:, :, -1] *= d[:, None]
+    rot = u @ vt
+    scale = sv.sum(1) / np.maximum((a**2).sum((1, 2)), 1e-12)
+    return scale[:, None, None] * (a @ rot) + mt
+
+
+def position_errors(pred: NDArray, truth: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """Per frame and joint (m): absolute, pelvis-aligned and Procrustes-aligned distances."""
+    e_abs = np.linalg.norm(pred - truth, axis=-1)
+    e_rel = np.linalg.norm((pred - pred[:, :1]) - (truth - truth[:, :1]), axis=-1)
+    e_pa = np.linalg.norm(procrustes_aligned(pred, truth) - truth, axis=-1)
+    return e_abs, e_rel, e_pa
 
 
 def local_rotations(skel, g: NDArray, angles: NDArray) -> NDArray:
@@ -129,13 +181,13 @@ class SyntheticSequence:
 
 def synthetic_sequence(
     path: str | Path, joints: str = "all", noise_px: float = 0.0, drop: float = 0.0, seed: int = 0,
-    view: str = "side", every: int = 1,
+    view: str = "side", every: int = 1, elevation: float = 0.0,
 ) -> SyntheticSequence:  # fmt: skip
     """Project a mocap file through the protocol's virtual camera, with optional noise and drops."""
     motion = load_motion(path).without_leading_rest_frame()[::every]
     fam, truth = source_points(motion)
     truth_canon = retarget(motion, exact=True).motion  # the subject's own body, as exact as it gets
-    cam = virtual_camera(truth, view)
+    cam = virtual_camera(truth, view, elevation=elevation)
     if joints == "all":
         sel = np.arange(len(CANONICAL_JOINTS))
     elif joints == "paper9":
@@ -149,20 +201,27 @@ def synthetic_sequence(
     return SyntheticSequence(str(path), fam, motion.fps, truth, truth_canon, cam, kp, sel)
 
 
-def score(seq: SyntheticSequence, result: TrackResult, seconds: float) -> SequenceResult:
-    """The protocol's three errors of a tracked sequence."""
+def score(
+    seq: SyntheticSequence, result: TrackResult, seconds: float, camera: Camera | None = None,
+    inputs: dict | None = None,
+) -> SequenceResult:  # fmt: skip
+    """The protocol's errors of a tracked sequence; ``camera`` is the one the result is
+    expressed with (default: the protocol's), compared in the cameras' own coordinates."""
     cam, truth, truth_canon = seq.camera, seq.truth, seq.truth_canonical
+    used = cam if camera is None else camera
     skel = result.skeleton
-    e2d = np.linalg.norm(cam.project(result.joints3d) - cam.project(truth), axis=-1)
-    e3d = np.linalg.norm(result.joints3d - truth, axis=-1) * 1000.0
+    e2d = np.linalg.norm(used.project(result.joints3d) - cam.project(truth), axis=-1)
+    e_abs, e_rel, e_pa = position_errors(used.to_camera(result.joints3d), cam.to_camera(truth))
     g_true = np.concatenate([truth_canon.root_position, truth_canon.root_rotation], axis=1)
     eang = joint_angle_error(skel, g_true, truth_canon.angles, result.g, result.angles)
     names = [FAMILY_MAPS[seq.family][c] for c in CANONICAL_JOINTS]
     return SequenceResult(
-        seq.path, seq.n_frames, seq.fps, float(e2d.mean()), float(e3d.mean()), float(eang.mean()), seconds,
+        seq.path, seq.n_frames, seq.fps, float(e2d.mean()), float(e_abs.mean() * 1000), float(eang.mean()), seconds,
         result.reinitialised,
         {"joint_names": np.array(names), "joints3d": result.joints3d, "joints3d_true": truth,
-         "alpha": result.alpha, "mu": result.mu, "g": result.g, "camera": np.array(json.dumps(cam.to_dict()))},
+         "alpha": result.alpha, "mu": result.mu, "g": result.g, "camera": np.array(json.dumps(used.to_dict())),
+         "camera_true": np.array(json.dumps(cam.to_dict()))},
+        float(e_rel.mean() * 1000), float(e_pa.mean() * 1000), dict(inputs or {}),
     )  # fmt: skip
 
 
@@ -179,29 +238,67 @@ def evaluate_sequence(
     every: int = 1,
     global_style: bool = False,
     refinement: RefineOptions | None = REFINEMENT,
+    camera: str = "full",
+    focal_scale: float = 1.0,
+    elevation: float = 0.0,
+    body_prior: BodyPrior | None = None,
 ) -> tuple[SequenceResult, TrackResult]:
     """Track one mocap sequence from its virtual 2D projections and measure the errors.
 
-    ``skeleton="own"`` tracks with the sequence's own bone lengths; ``"model"`` with the
-    model's mean skeleton scaled to the subject's height (an estimated scale). After the
-    sliding window, the whole sequence is refined (:func:`refine`) unless ``refinement`` is
-    None (the online tracker alone); ``global_style`` refines with one style instead.
+    ``skeleton``: ``"own"`` tracks with the sequence's own bone lengths; ``"model"`` with the
+    model's mean skeleton scaled from the floor; ``"estimated"`` estimates the proportions
+    from the 2D joints (against ``body_prior``, by default the bundled subjects' without this
+    sequence's subject), given the subject's height (:func:`eigenmotion.shape.stature` of its
+    own skeleton). ``camera``: ``"full"``, ``"intrinsics"`` (the pose estimated) or ``"guess"``
+    (intrinsics from the image size, the pose estimated); ``focal_scale`` multiplies the focal
+    length the tracker is given (a wrong focal length). After the sliding window, the whole
+    sequence is refined (:func:`refine`) unless ``refinement`` is None (the online tracker
+    alone); ``global_style`` refines with one style instead.
     """
-    seq = synthetic_sequence(path, joints, noise_px, drop, seed, view, every)
-    if skeleton == "own":
-        skel = seq.truth_canonical.skeleton
-    elif skeleton == "model":
-        skel = scaled_skeleton(model, seq, options)
-    else:
-        raise ValueError(f"skeleton must be 'own' or 'model', got {skeleton!r}")
+    if skeleton not in SKELETONS:
+        raise ValueError(f"skeleton must be one of {', '.join(SKELETONS)}, got {skeleton!r}")
+    if camera not in CAMERAS:
+        raise ValueError(f"camera must be one of {', '.join(CAMERAS)}, got {camera!r}")
+    if not np.isfinite(focal_scale) or focal_scale <= 0:
+        raise ValueError(f"focal_scale must be positive, got {focal_scale}")
+    seq = synthetic_sequence(path, joints, noise_px, drop, seed, view, every, elevation)
+    own = seq.truth_canonical.skeleton
+    opts = options or TrackerOptions()
+    inputs = {"skeleton": skeleton, "camera": camera, "height_m": round(stature(own), 4)}
+    if focal_scale != 1.0:
+        inputs["focal_scale"] = focal_scale
     started = time.perf_counter()
-    tracker = Tracker(model, skel, options or TrackerOptions())
-    result = tracker.track([seq.term()], seq.n_frames, seq.fps)
+    if skeleton != "estimated" and camera == "full" and focal_scale == 1.0:
+        skel = own if skeleton == "own" else scaled_skeleton(model, seq, opts)
+        tracker = Tracker(model, skel, opts)
+        result = tracker.track([seq.term()], seq.n_frames, seq.fps)
+        if global_style:
+            result = fit_global(tracker, [seq.term()], result)
+        elif refinement is not None:
+            result = refine(tracker, [seq.term()], result, refinement)
+        return score(seq, result, time.perf_counter() - started, inputs=inputs), result
     if global_style:
-        result = fit_global(tracker, [seq.term()], result)
-    elif refinement is not None:
-        result = refine(tracker, [seq.term()], result, refinement)
-    return score(seq, result, time.perf_counter() - started), result
+        raise ValueError("the global one-style fit runs with the own or model skeleton and the full camera")
+    given = seq.camera
+    k = given.K.copy() if camera != "guess" else guess_intrinsics(given.width, given.height)
+    k[0, 0] *= focal_scale
+    k[1, 1] *= focal_scale
+    cam = Camera(k, given.R_cam_world, given.t_cam_world, given.width, given.height, given.dist)
+    body = None
+    skel_given: Skeleton | None = None
+    if skeleton == "estimated":
+        from ..models.learn import subject_of
+
+        prior = body_prior or BodyPrior.bundled(exclude_subjects={subject_of(Path(path))})
+        body = BodyFit(prior, stature(own))
+    else:
+        skel_given = own if skeleton == "own" else scaled_skeleton(model, seq, opts)
+    out = track_observations(
+        model, lambda c: [JointProjectionTerm(c, seq.keypoints, seq.joints)], seq.n_frames, seq.fps, cam,
+        estimate_pose=camera != "full", skeleton=skel_given, body=body, options=opts, refinement=refinement,
+    )  # fmt: skip
+    inputs["notes"] = out.notes
+    return score(seq, out.result, time.perf_counter() - started, out.camera, inputs), out.result
 
 
 def scale_skeleton(base: Skeleton, scale: float) -> Skeleton:
@@ -244,6 +341,8 @@ def aggregate(results: list[SequenceResult]) -> dict:
     return {
         "mean_2d_px": wmean("mean_2d_px"),
         "mean_3d_mm": wmean("mean_3d_mm"),
+        "mpjpe_mm": wmean("mpjpe_mm"),
+        "pa_mpjpe_mm": wmean("pa_mpjpe_mm"),
         "mean_angle_rad": wmean("mean_angle_rad"),
         "frames": int(frames.sum()),
         "fps": float(frames.sum() / total_s) if total_s > 0 else 0.0,

@@ -50,10 +50,12 @@ def _from_opencv_fields(d: dict, path) -> Camera:
     else:
         r = np.eye(3)
     t = _matrix(d.get("T", d.get("tvec", d.get("t", [0, 0, 0]))), path, "t", (3,))
+    posed = any(key in d for key in ("R", "rvec", "T", "tvec", "t")) and d.get("posed", True) is not False
     width = int(d.get("image_width", d.get("width", 640)))
     height = int(d.get("image_height", d.get("height", 480)))
     return _camera(path, K=k, R_cam_world=r, t_cam_world=t, width=width, height=height,
-                   dist=None if dist is None else _matrix(dist, path, "distortion"), name=str(d.get("name", "cam")))  # fmt: skip
+                   dist=None if dist is None else _matrix(dist, path, "distortion"), name=str(d.get("name", "cam")),
+                   posed=posed)  # fmt: skip
 
 
 def _parse_opencv_yaml(text: str, path) -> dict:
@@ -123,7 +125,7 @@ def read_cameras(path: str | Path) -> list[Camera]:
                 t_cam_world=_matrix(c.get("translation", [0, 0, 0]), p, f"{key}.translation", (3,)),
                 width=int(size[0]), height=int(size[1]),
                 dist=_matrix(c["distortions"], p, f"{key}.distortions") if "distortions" in c else None,
-                name=str(c.get("name", key)),
+                name=str(c.get("name", key)), posed="rotation" in c or "translation" in c,
             ))  # fmt: skip
         if not cams:
             raise MotionFileError("no camera tables (with 'matrix') in the TOML file", p)

@@ -1,0 +1,139 @@
+"""The path a user takes: observations, a camera that may be rough, a body nobody measured.
+
+:func:`track_observations` runs the sliding window and the whole-sequence refinement with
+what the user has, and says what it had to estimate:
+
+- the body: the skeleton given (the lab protocol's own bones), or proportions estimated from
+  the observations against a :class:`~eigenmotion.shape.BodyPrior` (:class:`BodyFit`), at the
+  person's height when known;
+- the camera's pose: given, or estimated from the upright, floor-bound person when only the
+  intrinsics are known (:mod:`eigenmotion.shape.ground`): a first pass from a level camera,
+  then the sequence is tracked again from the estimated pose;
+- the scale: from the person's height; else from the camera's height above the floor (a full
+  camera, or a height the user gives), through the floor the tracked feet stand on; else the
+  result is up to scale (the body at the prior's mean stature).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..cameras import Camera
+from ..models import MotionModel
+from ..shape import stature
+from ..shape.ground import camera_from_ground, ground_from_body, level_camera
+from ..skeleton import Skeleton
+from .refine import BodyFit, RefineOptions, refine
+from .window import Tracker, TrackerOptions, TrackResult
+
+DEFAULT_OPTIONS = TrackerOptions()
+DEFAULT_REFINEMENT = RefineOptions()
+
+
+@dataclass
+class TrackedSequence:
+    """A tracked sequence and how it was obtained.
+
+    Attributes
+    ----------
+    result : TrackResult (its ``skeleton`` is the body used, estimated or given)
+    camera : the camera the result is expressed with (estimated pose when ``camera_estimated``)
+    camera_estimated : the camera's pose (pitch, roll, height) came from the person
+    body_estimated : the proportions came from the observations
+    up_to_scale : neither the person's nor the camera's height was known
+    stature : the body's standing height (m)
+    notes : what was estimated, in words, for the user
+    """
+
+    result: TrackResult
+    camera: Camera
+    camera_estimated: bool = False
+    body_estimated: bool = False
+    up_to_scale: bool = False
+    stature: float = 0.0
+    notes: list[str] = field(default_factory=list)
+
+
+def _track(model, skel, terms, n_frames, fps, options, refinement, body, progress) -> TrackResult:
+    tracker = Tracker(model, skel, options)
+    result = tracker.track(terms, n_frames, fps, progress=progress)
+    if refinement is not None:
+        result = refine(tracker, terms, result, refinement, body)
+    return result
+
+
+def _camera_height(result: TrackResult, camera: Camera) -> float:
+    """The camera's height above the floor the tracked feet stand on."""
+    joints_cam = camera.to_camera(result.joints3d)
+    _, height = ground_from_body(joints_cam)
+    return height
+
+
+def track_observations(
+    model: MotionModel,
+    make_terms: Callable[[Camera], Sequence],
+    n_frames: int,
+    fps: float,
+    camera: Camera,
+    *,
+    estimate_pose: bool = False,
+    skeleton: Skeleton | None = None,
+    body: BodyFit | None = None,
+    camera_height: float | None = None,
+    options: TrackerOptions = DEFAULT_OPTIONS,
+    refinement: RefineOptions | None = DEFAULT_REFINEMENT,
+    progress: Callable[[int, int], None] | None = None,
+) -> TrackedSequence:
+    """Track ``n_frames`` of observations (``make_terms(camera)`` builds the terms seen through
+    a camera) with what is known; see the module notes.
+
+    ``skeleton`` fixes the body; otherwise ``body`` estimates it (needs ``refinement``), and
+    with neither the model's mean skeleton is used. ``estimate_pose`` ignores the camera's
+    pose (only its intrinsics are used). ``camera_height`` (m) is the camera's known height
+    above the floor.
+    """
+    if body is not None and refinement is None:
+        raise ValueError("estimating the body needs the whole-sequence refinement")
+    notes: list[str] = []
+    estimating_body = skeleton is None and body is not None
+    known_floor = not estimate_pose or camera_height is not None
+    scale_from_floor = estimating_body and body is not None and body.height is None and known_floor
+    if skeleton is None:
+        skeleton = body.prior.skeleton(body.stature) if body is not None else model.skeleton
+    cam = level_camera(camera) if estimate_pose else camera
+    passes = 2 if (estimate_pose or scale_from_floor) else 1
+    result: TrackResult | None = None
+    for k in range(passes):
+        last = k == passes - 1
+        result = _track(model, skeleton, make_terms(cam), n_frames, fps, options, refinement,
+                        body if estimating_body else None, progress if last else None)  # fmt: skip
+        if last:
+            break
+        if estimate_pose:
+            up, h_cam = ground_from_body(cam.to_camera(result.joints3d))
+            if camera_height is not None:
+                scale = camera_height / h_cam
+                h_cam = camera_height
+            else:
+                scale = 1.0
+            cam = camera_from_ground(camera, up, h_cam)
+        else:
+            scale = (cam.center_world[1] if camera_height is None else camera_height) / _camera_height(result, cam)
+        if scale_from_floor and body is not None:
+            body = replace(body, height=float(np.clip(stature(result.skeleton) * scale, 0.8, 2.4)))
+            skeleton = body.prior.skeleton(body.stature)
+    assert result is not None
+    if estimate_pose:
+        tilt = np.degrees(np.arcsin(np.clip(cam.R_cam_world[2, 1], -1, 1)))
+        roll = np.degrees(np.arctan2(-cam.R_cam_world[0, 1], cam.R_cam_world[1, 1] * -1))
+        notes.append(f"camera pose estimated from the person: {cam.center_world[1]:.2f} m above the floor, "
+                     f"looking {abs(tilt):.1f} deg {'down' if tilt < 0 else 'up'}, rolled {roll:+.1f} deg")  # fmt: skip
+    up_to_scale = estimating_body and body is not None and body.height is None and not scale_from_floor
+    if estimating_body:
+        how = ("up to scale (no height given)" if up_to_scale else
+               f"at a height of {stature(result.skeleton):.2f} m" + (" (from the floor)" if scale_from_floor else ""))  # fmt: skip
+        notes.append(f"body proportions estimated from the observations, {how}")
+    return TrackedSequence(result, cam, estimate_pose, estimating_body, up_to_scale, stature(result.skeleton), notes)
