@@ -135,3 +135,68 @@ def test_sequence_energy_with_the_body_matches_finite_differences(contact):
         num[:, k] = (energy.fun(s + d, False)[0] - energy.fun(s - d, False)[0]) / 2e-6
     np.testing.assert_allclose(dense, num, atol=1e-4 * np.abs(dense).max())
     assert np.abs(num[:, -n_shape:]).max() > 0  # the offsets do move the residuals
+
+
+def _tilted_camera(pitch_deg=-15.0, roll_deg=4.0, height=2.2):
+    """A camera at ``height`` looking at the walk, pitched and rolled."""
+    from scipy.spatial.transform import Rotation
+
+    from eigenmotion.cameras import Camera
+
+    base = Camera.look_at([6.0, height, 0.6], [0.0, height, 0.6], 600)
+    turn = Rotation.from_euler("xz", [pitch_deg, roll_deg], degrees=True).as_matrix()
+    r = turn @ base.R_cam_world  # rotate the camera about its own axes
+    return Camera(base.K, r, -r @ base.center_world)
+
+
+def test_ground_from_a_walking_body_gives_up_and_camera_height():
+    from eigenmotion.shape.ground import camera_from_ground, ground_from_body
+
+    _, truth, _, _, _ = _walk(n=40)
+    truth = truth.copy()
+    truth[..., 1] += 0.03 - truth[..., 1].min()  # the lowest toe point on the floor
+    cam = _tilted_camera()
+    up, h = ground_from_body(cam.to_camera(truth))
+    true_up = cam.R_cam_world @ [0.0, 1.0, 0.0]
+    assert np.degrees(np.arccos(np.clip(up @ true_up, -1, 1))) < 3.0
+    assert h == pytest.approx(2.2, abs=0.06)
+    est = camera_from_ground(cam, up, h)
+    assert est.center_world[1] == pytest.approx(h)
+    # the estimated camera sees the points where the true one does (same intrinsics, same rays)
+    world = est.R_cam_world.T @ (cam.to_camera(truth[0]) - est.t_cam_world).T
+    np.testing.assert_allclose(est.project(world.T), cam.project(truth[0]), atol=1e-6)
+
+
+def test_tracking_with_intrinsics_only_estimates_the_pose_and_keeps_the_person_upright():
+    from eigenmotion.cameras import Camera
+    from eigenmotion.tracking.pipeline import track_observations
+
+    model, truth, _, _, _ = _walk(n=30)
+    truth = truth.copy()
+    truth[..., 1] += 0.03 - truth[..., 1].min()
+    cam = _tilted_camera()
+    kp = cam.project(truth)
+    intrinsics = Camera(cam.K, np.eye(3), np.zeros(3), cam.width, cam.height, posed=False)
+    out = track_observations(
+        model, lambda c: [JointProjectionTerm(c, kp, np.arange(19))], len(kp), 30.0, intrinsics,
+        estimate_pose=True, skeleton=model.skeleton, options=TrackerOptions(components=None),
+    )  # fmt: skip
+    assert out.camera_estimated and out.camera.posed
+    assert out.camera.center_world[1] == pytest.approx(2.2, abs=0.15)
+    err = np.linalg.norm(out.camera.to_camera(out.result.joints3d) - cam.to_camera(truth), axis=-1).mean()
+    assert err < 0.05
+    axis = out.result.joints3d[:, 12] - out.result.joints3d[:, 0]  # pelvis -> head, in the estimated world
+    assert np.all(axis[:, 1] / np.linalg.norm(axis, axis=1) > 0.9)
+    assert any("camera pose estimated" in n for n in out.notes)
+
+
+def test_camera_files_without_a_pose_are_marked_as_intrinsics_only(tmp_path):
+    import json
+
+    from eigenmotion.io import read_camera
+
+    k = [[800, 0, 320], [0, 800, 240], [0, 0, 1]]
+    (tmp_path / "k.json").write_text(json.dumps({"K": k, "width": 640, "height": 480}))
+    (tmp_path / "full.json").write_text(json.dumps({"K": k, "R": np.eye(3).tolist(), "t": [0, 0, 4]}))
+    assert not read_camera(tmp_path / "k.json").posed
+    assert read_camera(tmp_path / "full.json").posed
