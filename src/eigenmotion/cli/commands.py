@@ -550,11 +550,17 @@ def _demo(args) -> int:
     test = data.trial(args.trial)
     online, _ = evaluate_sequence(model, test.path, TrackerOptions(window=3), every=args.every, refinement=None)
     seq, result = evaluate_sequence(model, test.path, TrackerOptions(window=3), every=args.every)
+    user, _ = evaluate_sequence(model, test.path, TrackerOptions(window=3), every=args.every, skeleton="estimated",
+                                camera="intrinsics")  # fmt: skip
     print(f"tracked held-out walk {test.name} (subject {test.subject}) from its 2D joint projections "
           f"at {seq.fps:g} fps (every {args.every}. mocap frame), {seq.frames} frames:")  # fmt: skip
+    print("  lab protocol (the subject's own skeleton, the full camera):")
     for label, r in (("sliding window (online)", online), ("+ whole-sequence refinement", seq)):
-        print(f"  {label:28s} 2D {r.mean_2d_px:.2f} px, 3D {r.mean_3d_mm:.1f} mm, "
+        print(f"    {label:40s} 2D {r.mean_2d_px:.2f} px, 3D {r.mean_3d_mm:.1f} mm (MPJPE {r.mpjpe_mm:.1f}), "
               f"joint angle {r.mean_angle_rad:.3f} rad; {r.frames / r.seconds:.0f} frames/s")  # fmt: skip
+    print("  as a user meets it (only the subject's height and the camera's intrinsics):")
+    print(f"    {'body and camera pose estimated, refined':40s} 2D {user.mean_2d_px:.2f} px, 3D {user.mean_3d_mm:.1f} mm "
+          f"(MPJPE {user.mpjpe_mm:.1f}, PA-MPJPE {user.pa_mpjpe_mm:.1f}); {user.frames / user.seconds:.0f} frames/s")  # fmt: skip
     write_bvh(result.motion(), out / f"{test.name}_tracked.bvh")
     cam = eval_camera(seq)
     overlay_strip(cam, result.joints3d, cam.project(seq.arrays["joints3d_true"]), result.skeleton.parents,
