@@ -503,13 +503,16 @@ def _bench(args) -> int:
         model, paths, every=args.every, seed=args.seed,
         condensation=ParticleOptions(particles=args.particles, layers=1),
         annealed=ParticleOptions(particles=args.annealed_particles, layers=args.layers),
-        noise_px=args.noise_px, drop=args.drop, options=_tracker_options(args),
+        noise_px=args.noise_px, drop=args.drop, options=_tracker_options(args), skeleton=args.skeleton,
+        camera=args.camera,
     )  # fmt: skip
     lm = result["methods"]["lm"]
-    print(f"{len(paths)} sequences, every {args.every}. frame(s); same model, likelihood and initialisation")
-    print(f"{'method':16s}{'frames/s':>12s}{'3D mm':>10s}{'2D px':>9s}{'fps ratio LM/method':>22s}")
+    print(f"{len(paths)} sequences, every {args.every}. frame(s); same model, likelihood and initialisation; "
+          f"skeleton {args.skeleton}, camera {args.camera}")  # fmt: skip
+    print(f"{'method':16s}{'frames/s':>12s}{'3D mm':>10s}{'MPJPE':>8s}{'2D px':>9s}{'fps ratio LM/method':>22s}")
     for name, r in result["methods"].items():
-        print(f"{name:16s}{r['fps']:12.1f}{r['mean_3d_mm']:10.1f}{r['mean_2d_px']:9.2f}{lm['fps'] / r['fps']:22.1f}")
+        print(f"{name:16s}{r['fps']:12.1f}{r['mean_3d_mm']:10.1f}{r['mpjpe_mm']:8.1f}{r['mean_2d_px']:9.2f}"
+              f"{lm['fps'] / r['fps']:22.1f}")  # fmt: skip
     print(f"speed-up of LM over the annealed particle filter: {result['speedup_vs_annealed_pf']:.1f}x")
     print(f"LM tracking alone (without its start search): {result['lm_track_only_fps']:.0f} frames/s")
     if args.json:
@@ -527,6 +530,8 @@ def register_bench(sub) -> None:
     p.add_argument("--layers", type=int, default=5, help="annealing layers")
     p.add_argument("--noise-px", type=float, default=0.0)
     p.add_argument("--drop", type=float, default=0.0)
+    p.add_argument("--skeleton", choices=["own", "model", "estimated"], default="own", help="as in evaluate")
+    p.add_argument("--camera", choices=["full", "intrinsics", "guess"], default="full", help="as in evaluate")
     _add_tracking_options(p)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json")

@@ -9,20 +9,33 @@ from pathlib import Path
 import numpy as np
 
 from ..baselines import ParticleOptions, track_no_prior, track_particles
+from ..cameras import Camera
 from ..models import MotionModel
-from ..tracking import RefineOptions, Tracker, TrackerOptions, refine
-from .protocol import SequenceResult, aggregate, score, synthetic_sequence
+from ..shape import BodyPrior, stature
+from ..shape.ground import guess_intrinsics
+from ..tracking import BodyFit, JointProjectionTerm, RefineOptions, Tracker, TrackerOptions, refine
+from ..tracking.pipeline import track_observations
+from .protocol import CAMERAS, SKELETONS, SequenceResult, aggregate, scaled_skeleton, score, synthetic_sequence
 
 
 def run_bench(
     model: MotionModel, paths: Sequence[str | Path], every: int = 4, seed: int = 0,
     condensation: ParticleOptions | None = None, annealed: ParticleOptions | None = None,
-    options: TrackerOptions | None = None, noise_px: float = 0.0, drop: float = 0.0,
+    options: TrackerOptions | None = None, noise_px: float = 0.0, drop: float = 0.0, skeleton: str = "own",
+    camera: str = "full",
 ) -> dict:  # fmt: skip
     """Frames/s and 3D error of each method. All methods start from the same automatic
     initialisation (phase, heading and root of the LM tracker's start search), whose time
     is counted for every method. ``lm`` is the online sliding-window tracker (the paper's
-    method); ``lm_refined`` adds the whole-sequence refinement, its time included."""
+    method); ``lm_refined`` adds the whole-sequence refinement, its time included.
+
+    ``skeleton`` and ``camera`` are the protocol's (:func:`evaluate_sequence`): with
+    ``"estimated"`` every method tracks with the body prior's mean skeleton at the subject's
+    height and ``lm_refined`` estimates the proportions; with a camera other than ``"full"``
+    the camera's pose is first estimated by the LM pipeline (its time counted for every
+    method) and every method tracks through that camera."""
+    if skeleton not in SKELETONS or camera not in CAMERAS:
+        raise ValueError(f"skeleton must be one of {SKELETONS}, camera one of {CAMERAS}")
     condensation = condensation or ParticleOptions(particles=2000, layers=1)
     annealed = annealed or ParticleOptions(particles=500, layers=5)
     per_method: dict[str, list[SequenceResult]] = {
@@ -32,10 +45,28 @@ def run_bench(
     track_only = [0.0, 0]
     for path in paths:
         seq = synthetic_sequence(path, every=every, seed=seed, noise_px=noise_px, drop=drop)
-        skel = seq.truth_canonical.skeleton
-        term = seq.term()
-        tracker = Tracker(model, skel, options or TrackerOptions())
+        own = seq.truth_canonical.skeleton
+        body = None
+        if skeleton == "own":
+            skel = own
+        elif skeleton == "model":
+            skel = scaled_skeleton(model, seq, options)
+        else:
+            from ..models.learn import subject_of
+
+            body = BodyFit(BodyPrior.bundled(exclude_subjects={subject_of(Path(path))}), stature(own))
+            skel = body.prior.skeleton(body.stature)
         started = time.perf_counter()
+        cam = seq.camera
+        if camera != "full":
+            k = cam.K if camera == "intrinsics" else guess_intrinsics(cam.width, cam.height)
+            given = Camera(k, np.eye(3), np.zeros(3), cam.width, cam.height, posed=False)
+            cam = track_observations(
+                model, lambda c, s=seq: [JointProjectionTerm(c, s.keypoints, s.joints)], seq.n_frames, seq.fps, given,
+                estimate_pose=True, skeleton=skel, options=options or TrackerOptions(), refinement=None,
+            ).camera  # fmt: skip
+        term = JointProjectionTerm(cam, seq.keypoints, seq.joints)
+        tracker = Tracker(model, skel, options or TrackerOptions())
         mu0, g0 = tracker.initialise([term], seq.n_frames, seq.fps)
         init_s = time.perf_counter() - started
         started = time.perf_counter()
@@ -43,26 +74,26 @@ def run_bench(
         track_only[0] += time.perf_counter() - started
         track_only[1] += seq.n_frames
         lm_s = time.perf_counter() - started + init_s
-        per_method["lm"].append(score(seq, res, lm_s))
+        per_method["lm"].append(score(seq, res, camera=cam, seconds=lm_s))
         started = time.perf_counter()
-        res = refine(tracker, [term], res, RefineOptions())
-        per_method["lm_refined"].append(score(seq, res, time.perf_counter() - started + lm_s))
+        res = refine(tracker, [term], res, RefineOptions(), body)
+        per_method["lm_refined"].append(score(seq, res, camera=cam, seconds=time.perf_counter() - started + lm_s))
         x0 = np.concatenate([g0[0], model.pose(mu0[:1], np.zeros(model.n_components)).pose[0]])
         started = time.perf_counter()
         res = track_no_prior(skel, [term], x0, seq.n_frames, seq.fps)
-        per_method["no_prior"].append(score(seq, res, time.perf_counter() - started + init_s))
+        per_method["no_prior"].append(score(seq, res, camera=cam, seconds=time.perf_counter() - started + init_s))
         rate = float(mu0[1] - mu0[0]) if len(mu0) > 1 else 0.0
         for name, popt in (("condensation", condensation), ("annealed_pf", annealed)):
             started = time.perf_counter()
             res = track_particles(
                 tracker.model, skel, [term], seq.n_frames, seq.fps, float(mu0[0]), g0[0], rate, rng, popt
             )
-            per_method[name].append(score(seq, res, time.perf_counter() - started + init_s))
+            per_method[name].append(score(seq, res, camera=cam, seconds=time.perf_counter() - started + init_s))
     methods = {}
     for name, results in per_method.items():
         agg = aggregate(results)
-        methods[name] = {"fps": agg["fps"], "mean_3d_mm": agg["mean_3d_mm"], "mean_2d_px": agg["mean_2d_px"],
-                         "frames": agg["frames"]}  # fmt: skip
+        methods[name] = {"fps": agg["fps"], "mean_3d_mm": agg["mean_3d_mm"], "mpjpe_mm": agg["mpjpe_mm"],
+                         "pa_mpjpe_mm": agg["pa_mpjpe_mm"], "mean_2d_px": agg["mean_2d_px"], "frames": agg["frames"]}  # fmt: skip
     return {
         "methods": methods,
         "speedup_vs_annealed_pf": methods["lm"]["fps"] / max(methods["annealed_pf"]["fps"], 1e-12),
@@ -71,6 +102,8 @@ def run_bench(
         "lm_components": tracker.m,
         "sequences": [str(p) for p in paths],
         "noise_px": noise_px,
+        "skeleton": skeleton,
+        "camera": camera,
         "drop": drop,
         "every": every,
         "particles": {"condensation": condensation.particles, "annealed_pf": [annealed.particles, annealed.layers]},
