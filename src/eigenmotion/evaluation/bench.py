@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +17,10 @@ from ..shape.ground import guess_intrinsics
 from ..tracking import BodyFit, JointProjectionTerm, RefineOptions, Tracker, TrackerOptions, refine
 from ..tracking.pipeline import track_observations
 from .protocol import CAMERAS, SKELETONS, SequenceResult, aggregate, scaled_skeleton, score, synthetic_sequence
+
+
+def _projection_terms(camera: Camera, keypoints, joints) -> list:
+    return [JointProjectionTerm(camera, keypoints, joints)]
 
 
 def run_bench(
@@ -61,9 +66,10 @@ def run_bench(
         if camera != "full":
             k = cam.K if camera == "intrinsics" else guess_intrinsics(cam.width, cam.height)
             given = Camera(k, np.eye(3), np.zeros(3), cam.width, cam.height, posed=False)
+            terms = partial(_projection_terms, keypoints=seq.keypoints, joints=seq.joints)
             cam = track_observations(
-                model, lambda c, s=seq: [JointProjectionTerm(c, s.keypoints, s.joints)], seq.n_frames, seq.fps, given,
-                estimate_pose=True, skeleton=skel, options=options or TrackerOptions(), refinement=None,
+                model, terms, seq.n_frames, seq.fps, given, estimate_pose=True, skeleton=skel,
+                options=options or TrackerOptions(), refinement=None,
             ).camera  # fmt: skip
         term = JointProjectionTerm(cam, seq.keypoints, seq.joints)
         tracker = Tracker(model, skel, options or TrackerOptions())
