@@ -206,3 +206,63 @@ def test_track_with_a_walk_run_model_reports_activity_segments(walk_run_file, tm
     assert segs[0]["start"] == 0 and segs[-1]["end"] == seq.n_frames
     walking = sum(s["end"] - s["start"] for s in segs if s["activity"] == "walk")
     assert walking > 0.8 * seq.n_frames  # a walk is recognised as walking
+
+
+def _walk_files(tmp_path, camera: dict | None, frames: int = 45):
+    """07_01's first frames (30 fps) as COCO keypoints, and a camera file holding ``camera``."""
+    from eigenmotion.evaluation.protocol import synthetic_sequence
+
+    seq = synthetic_sequence(bundled("07_01"), every=4)
+    _write_coco(tmp_path / "kp.json", seq.camera.project(seq.truth[:frames]))
+    if camera is not None:
+        (tmp_path / "cam.json").write_text(json.dumps(camera))
+    return seq, frames
+
+
+def test_track_with_intrinsics_only_estimates_the_camera_and_the_body(model_file, tmp_path):
+    from eigenmotion.cameras import Camera
+    from eigenmotion.shape import stature
+
+    seq, n = _walk_files(tmp_path, None)
+    (tmp_path / "cam.json").write_text(json.dumps({"K": seq.camera.K.tolist(), "width": 640, "height": 480}))
+    height = stature(seq.truth_canonical.skeleton)
+    args = ["track", str(model_file), "--keypoints", str(tmp_path / "kp.json"), "--camera", str(tmp_path / "cam.json"),
+            "-o", str(tmp_path / "out" / "walk"), "--fps", "30", "--height", f"{height:.3f}"]  # fmt: skip
+    assert main(args) == 0
+    summary = json.loads((tmp_path / "out" / "walk.json").read_text())
+    assert summary["camera_estimated"] and not summary["intrinsics_guessed"]
+    assert summary["body"]["estimated"] and summary["body"]["stature_m"] == pytest.approx(height, abs=0.005)
+    assert any("camera pose estimated" in note for note in summary["notes"])
+    d = summary["camera"]
+    cam = Camera(np.array(d["K"]), np.array(d["R"]), np.array(d["t"]), d["width"], d["height"])
+    assert cam.center_world[1] == pytest.approx(seq.camera.center_world[1], abs=0.1)
+    joints = cam.to_camera(np.array(summary["joints3d"]))
+    err = np.linalg.norm(joints - seq.camera.to_camera(seq.truth[:n]), axis=-1).mean()
+    assert err < 0.08  # metres, in the camera's coordinates
+    head_up = np.array(summary["joints3d"])[:, 12, 1] - np.array(summary["joints3d"])[:, 0, 1]
+    assert np.all(head_up > 0.3)  # upright in the estimated world
+
+
+def test_track_without_a_camera_guesses_intrinsics_and_says_so(model_file, tmp_path, capsys):
+    _walk_files(tmp_path, None, frames=30)
+    args = ["track", str(model_file), "--keypoints", str(tmp_path / "kp.json"), "--image-size", "640x480",
+            "-o", str(tmp_path / "out" / "walk"), "--fps", "30", "--online"]  # fmt: skip
+    assert main(args) == 0
+    summary = json.loads((tmp_path / "out" / "walk.json").read_text())
+    assert summary["intrinsics_guessed"] and summary["camera_estimated"]
+    assert "intrinsics guessed" in capsys.readouterr().err
+    assert main(["track", str(model_file), "--keypoints", str(tmp_path / "kp.json"), "-o", str(tmp_path / "o2")]) == 2
+    assert "--image-size" in capsys.readouterr().err
+
+
+def test_track_refuses_a_camera_that_turns_the_person_upside_down(model_file, tmp_path, capsys):
+    seq, _ = _walk_files(tmp_path, None, frames=30)
+    flip = np.diag([-1.0, -1.0, 1.0])  # the image turned by 180 degrees: the world's up points down
+    cam = {"K": seq.camera.K.tolist(), "R": (flip @ seq.camera.R_cam_world).tolist(),
+           "t": (flip @ seq.camera.t_cam_world).tolist(), "width": 640, "height": 480}  # fmt: skip
+    (tmp_path / "cam.json").write_text(json.dumps(cam))
+    args = ["track", str(model_file), "--keypoints", str(tmp_path / "kp.json"), "--camera", str(tmp_path / "cam.json"),
+            "-o", str(tmp_path / "out" / "walk"), "--fps", "30", "--online", "--height", "1.7"]  # fmt: skip
+    assert main(args) == 2
+    assert "not upright" in capsys.readouterr().err
+    assert not (tmp_path / "out" / "walk.json").exists()
