@@ -326,7 +326,7 @@ def register_track(sub) -> None:
     p.add_argument("--keypoints", required=True, help="keypoint JSON file (or folder of OpenPose JSON)")
     p.add_argument("--camera", required=True, help="camera file (.json, OpenCV .yml, .toml rig)")
     p.add_argument("-o", "--output", required=True, help="output path prefix")
-    p.add_argument("--layout", choices=["coco17", "body25", "mediapipe33"])
+    p.add_argument("--layout", choices=["coco17", "body25", "body25b", "mediapipe33"])
     p.add_argument("--fps", type=float, help="frame rate of the keypoints (default: the video's, else 30)")
     p.add_argument("--height", type=float, help="subject height (m) to scale the model's skeleton")
     p.add_argument("--robust", type=float, default=None, metavar="PX", help="Huber loss threshold (pixels)")

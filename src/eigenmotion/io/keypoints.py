@@ -1,7 +1,8 @@
 """2D keypoint files of common detectors, mapped onto the canonical joints.
 
-Layouts: COCO-17 (a COCO results / annotations JSON), OpenPose BODY_25 (one JSON per frame in
-a folder, or a list of such frames in one file), MediaPipe Pose 33 (JSON: a list of frames,
+Layouts: COCO-17 (a COCO results / annotations JSON), OpenPose BODY_25 and BODY_25B (one JSON
+per frame in a folder, or a list of such frames in one file; BODY_25B is COCO-17's order followed
+by neck, head top and the feet, and has to be named: it has BODY_25's size), MediaPipe Pose 33 (JSON: a list of frames,
 each a list of landmarks with normalised x, y and a visibility). Missing detections are NaN.
 Detector joints are not mocap joint centres (a detector's hip sits higher and wider than the
 mocap hip centre, its "nose" stands in for the head point): expect a few centimetres of
@@ -27,11 +28,16 @@ LAYOUTS: dict[str, dict[int, str]] = {
     "body25": {0: "head", 1: "chest", 2: "r_shoulder", 3: "r_elbow", 4: "r_wrist", 5: "l_shoulder", 6: "l_elbow",
                7: "l_wrist", 8: "pelvis", 9: "r_hip", 10: "r_knee", 11: "r_ankle", 12: "l_hip", 13: "l_knee",
                14: "l_ankle", 19: "l_toe", 22: "r_toe"},
+    # OpenPose BODY_25B: COCO-17, then 17 neck, 18 head top, 19-21 left big toe / small toe / heel, 22-24 right
+    "body25b": {0: "head", 5: "l_shoulder", 6: "r_shoulder", 7: "l_elbow", 8: "r_elbow", 9: "l_wrist", 10: "r_wrist",
+                11: "l_hip", 12: "r_hip", 13: "l_knee", 14: "r_knee", 15: "l_ankle", 16: "r_ankle", 17: "chest",
+                19: "l_toe", 22: "r_toe"},
     "mediapipe33": {0: "head", 11: "l_shoulder", 12: "r_shoulder", 13: "l_elbow", 14: "r_elbow", 15: "l_wrist",
                     16: "r_wrist", 23: "l_hip", 24: "r_hip", 25: "l_knee", 26: "r_knee", 27: "l_ankle",
                     28: "r_ankle", 31: "l_toe", 32: "r_toe"},
 }  # fmt: skip
-SIZES = {"coco17": 17, "body25": 25, "mediapipe33": 33}
+SIZES = {"coco17": 17, "body25": 25, "body25b": 25, "mediapipe33": 33}
+OPENPOSE_LAYOUTS = ("body25", "body25b")
 
 
 @dataclass(frozen=True)
@@ -108,12 +114,18 @@ def _best_person(people: list, key: str, layout: str, path, where: str):
 def read_keypoints(
     path: str | Path, layout: str | None = None, image_size: tuple[int, int] | None = None
 ) -> Keypoints2D:
-    """Read a detector's 2D keypoints (``layout`` coco17 / body25 / mediapipe33, guessed when omitted).
+    """Read a detector's 2D keypoints (``layout`` coco17 / body25 / body25b / mediapipe33, guessed
+    when omitted; OpenPose files are taken as BODY_25 unless ``layout="body25b"``).
 
     ``image_size`` (width, height) is needed for MediaPipe's normalised coordinates.
     """
     p = Path(path)
+    if layout is not None and layout not in LAYOUTS:
+        raise MotionFileError(f"unknown keypoint layout {layout!r}; known: {', '.join(LAYOUTS)}", p)
     if p.is_dir():
+        op = layout or "body25"
+        if op not in OPENPOSE_LAYOUTS:
+            raise MotionFileError(f"a folder holds OpenPose frames (body25 or body25b), not {op}", p)
         files = sorted(p.glob("*.json"))
         if not files:
             raise MotionFileError("folder holds no OpenPose .json files", p)
@@ -123,8 +135,8 @@ def read_keypoints(
                 d = json.loads(f.read_text())
             except json.JSONDecodeError as exc:
                 raise MotionFileError(f"not JSON: {exc.msg}", f, exc.lineno) from exc
-            frames.append(_best_person(d.get("people", []), "pose_keypoints_2d", "body25", f, "people"))
-        return _assemble("body25", frames, p)
+            frames.append(_best_person(d.get("people", []), "pose_keypoints_2d", op, f, "people"))
+        return _assemble(op, frames, p)
     if not p.is_file():
         raise MotionFileError("keypoint file not found", p)
     try:
@@ -147,11 +159,11 @@ def read_keypoints(
         frames = [_best_person(by_frame.get(i, []), "keypoints", "coco17", p, f"image_id {i}")
                   for i in range(first, last + 1)]  # fmt: skip
         return _assemble("coco17", frames, p)
-    if layout == "body25":
+    if layout in OPENPOSE_LAYOUTS:
         items = d if isinstance(d, list) else [d]
-        frames = [_best_person(f.get("people", []), "pose_keypoints_2d", "body25", p, f"frame {i}")
+        frames = [_best_person(f.get("people", []), "pose_keypoints_2d", layout, p, f"frame {i}")
                   for i, f in enumerate(items)]  # fmt: skip
-        return _assemble("body25", frames, p)
+        return _assemble(layout, frames, p)
     # mediapipe33
     if image_size is None:
         raise MotionFileError("MediaPipe landmarks are normalised: give the image size (width, height)", p)
@@ -174,12 +186,12 @@ def _guess(d, path) -> str:
         return "coco17"
     if isinstance(d, dict) and "people" in d:
         return "body25"
-    if isinstance(d, list) and d:
-        first = d[0]
+    if isinstance(d, list) and any(f is not None for f in d):
+        first = next(f for f in d if f is not None)  # frames without a detection may be null
         if isinstance(first, dict) and "keypoints" in first:
             return "coco17"
         if isinstance(first, dict) and "people" in first:
             return "body25"
         if (isinstance(first, dict) and "landmarks" in first) or isinstance(first, list):
             return "mediapipe33"
-    raise MotionFileError("unknown keypoint layout; pass layout= (coco17, body25, mediapipe33)", path)
+    raise MotionFileError("unknown keypoint layout; pass layout= (coco17, body25, body25b, mediapipe33)", path)
