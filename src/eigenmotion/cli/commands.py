@@ -17,6 +17,7 @@ from ..io import find_motion_files, load_motion, read_camera, write_bvh
 from ..models import MotionModel, learn
 from ..recognition import StyleClassifier, segment_labels
 from ..tracking import RefineOptions, TrackerOptions, refine
+from .detect import keypoints_for_track, register_detect
 
 
 def motion_summary(path: Path) -> dict:
@@ -255,6 +256,7 @@ def _track(args) -> int:
         raise ValueError("give the video's frames either as --frames DIR or as --video FILE, not both")
     model = MotionModel.load(args.model)
     cam = read_camera(args.camera)
+    args.keypoints = args.keypoints or keypoints_for_track(args)  # no keypoints: detect them on the video
     kp = read_keypoints(args.keypoints, args.layout, image_size=(cam.width, cam.height))
     kp.check_image(cam.width, cam.height, args.keypoints)
     if kp.missing_frames:
@@ -323,7 +325,7 @@ def _track(args) -> int:
 def register_track(sub) -> None:
     p = sub.add_parser("track", help="track 2D keypoints (COCO-17, OpenPose BODY_25, MediaPipe-33) in 3D")
     p.add_argument("model")
-    p.add_argument("--keypoints", required=True, help="keypoint JSON file (or folder of OpenPose JSON)")
+    p.add_argument("--keypoints", help="keypoint JSON (or folder of OpenPose JSON); default: detect on --video")
     p.add_argument("--camera", required=True, help="camera file (.json, OpenCV .yml, .toml rig)")
     p.add_argument("-o", "--output", required=True, help="output path prefix")
     p.add_argument("--layout", choices=["coco17", "body25", "body25b", "mediapipe33"])
@@ -480,5 +482,5 @@ def register_demo(sub) -> None:
 
 REGISTRY = [
     register_info, register_learn, register_sample, register_report, register_track, register_evaluate,
-    register_recognise, register_bench, register_demo,
+    register_recognise, register_bench, register_demo, register_detect,
 ]  # fmt: skip
