@@ -17,6 +17,8 @@ import pytest
 from eigenmotion import MotionFileError
 from eigenmotion.cli import main
 from eigenmotion.detect import (
+    MEDIAPIPE_MIRROR,
+    Decision,
     FollowOptions,
     MissingExtraError,
     PersonFollower,
@@ -87,7 +89,7 @@ def test_clean_landmarks_drops_guesses_outside_the_image_and_non_finite_points()
 
 
 def _offer(f: PersonFollower, t: int, lm: np.ndarray) -> bool:
-    return f.offer(t, lm[:, :2] * (W, H), lm[:, 3])
+    return f.offer(t, lm[:, :2] * (W, H), lm[:, 3]).accepted
 
 
 def test_follower_keeps_a_walking_person_and_rejects_a_jump_to_someone_else():
@@ -111,6 +113,38 @@ def test_follower_allows_more_motion_after_a_longer_gap_and_reacquires():
     assert _offer(f, 0, lm0) and _offer(f, 1, _body(0.9, 0.5))
     with pytest.raises(ValueError, match="max_scale"):
         FollowOptions(max_scale=0.5)
+
+
+def _facing(cx: float, flip: bool = False) -> np.ndarray:
+    """A person's 33 landmarks with left limbs at +0.08 of the image from the midline, right
+    at -0.08 (the left/right pairs of MediaPipe's order); ``flip`` exchanges the labels."""
+    lm = _body(cx, 0.5)
+    mirror = np.array(MEDIAPIPE_MIRROR)
+    side = np.zeros(33)
+    side[mirror < np.arange(33)] = -1.0  # the second of each pair (right)
+    side[mirror > np.arange(33)] = 1.0
+    lm[:, 0] = cx + 0.08 * side
+    return lm[mirror] if flip else lm
+
+
+def test_follower_swaps_a_left_right_flip_back():
+    f = PersonFollower(fps=30, mirror=MEDIAPIPE_MIRROR)
+    assert f.offer(0, _facing(0.5)[:, :2] * (W, H), np.full(33, 0.9)) == Decision(True, False)
+    flipped = _facing(0.501, flip=True)
+    assert f.offer(1, flipped[:, :2] * (W, H), np.full(33, 0.9)) == Decision(True, True)
+    assert f.offer(2, _facing(0.502)[:, :2] * (W, H), np.full(33, 0.9)) == Decision(True, False)
+    # without the permutation (or with unswap off) the flip is a jump of a shoulder width: rejected
+    for g in (PersonFollower(fps=30), PersonFollower(30, FollowOptions(unswap=False), MEDIAPIPE_MIRROR)):
+        assert g.offer(0, _facing(0.5)[:, :2] * (W, H), np.full(33, 0.9))
+        assert not g.offer(1, flipped[:, :2] * (W, H), np.full(33, 0.9))
+
+
+def test_detect_frames_writes_flipped_frames_with_their_labels_swapped_back():
+    script = [_facing(0.4 + 0.002 * t, flip=t in (3, 4)) for t in range(6)]
+    det = detect_frames(_frames(6), (W, H), Scripted(script), fps=30.0)
+    assert det.swapped_frames == [3, 4] and det.rejected_frames == [] and det.rate == 1.0
+    np.testing.assert_allclose(det.landmarks[3], _facing(0.406))
+    assert "left and right swapped back in frames 3-4" in det.summary()
 
 
 # --- the detection loop and its file ----------------------------------------------------------

@@ -9,10 +9,10 @@ per frame. The estimator is pluggable (anything with ``estimate(image)`` and ``c
 from __future__ import annotations
 
 from .detector import Detections, PoseEstimator, clean_landmarks, detect_frames, detect_pose
-from .follow import FollowOptions, PersonFollower
+from .follow import MEDIAPIPE_MIRROR, Decision, FollowOptions, PersonFollower
 from .frames import FrameSource, MissingExtraError, open_frames, read_image
 
 __all__ = [
-    "Detections", "FollowOptions", "FrameSource", "MissingExtraError", "PersonFollower", "PoseEstimator",
+    "MEDIAPIPE_MIRROR", "Decision", "Detections", "FollowOptions", "FrameSource", "MissingExtraError", "PersonFollower", "PoseEstimator",
     "clean_landmarks", "detect_frames", "detect_pose", "open_frames", "read_image",
 ]  # fmt: skip

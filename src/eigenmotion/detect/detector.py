@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import MotionFileError
-from .follow import FollowOptions, PersonFollower
+from .follow import MEDIAPIPE_MIRROR, FollowOptions, PersonFollower
 from .frames import FrameSource, open_frames
 
 N_LANDMARKS = 33
@@ -72,6 +72,7 @@ class Detections:
     fps : frame rate of the source, or None (a folder of frames)
     source : the video or folder detected on
     rejected_frames : frames whose detection was dropped for jumping away from the person followed
+    swapped_frames : frames whose left and right labels were exchanged back (a flipped detection)
     seconds : time spent in the estimator
     """
 
@@ -80,6 +81,7 @@ class Detections:
     fps: float | None = None
     source: str = ""
     rejected_frames: list[int] = field(default_factory=list)
+    swapped_frames: list[int] = field(default_factory=list)
     seconds: float = 0.0
 
     @property
@@ -156,6 +158,8 @@ class Detections:
             text += f"; no detection in frames {_ranges(missing)}"
         if self.rejected_frames:
             text += f" (of which rejected as jumps: {_ranges(self.rejected_frames)})"
+        if self.swapped_frames:
+            text += f"; left and right swapped back in frames {_ranges(self.swapped_frames)}"
         return text
 
 
@@ -186,9 +190,10 @@ def detect_frames(
 ) -> Detections:
     """Run ``estimator`` on each RGB frame of ``frames`` (an iterable) and follow one person."""
     w, h = image_size
-    follower = PersonFollower(fps or 30.0, follow)
+    follower = PersonFollower(fps or 30.0, follow, MEDIAPIPE_MIRROR)
     landmarks: list[NDArray | None] = []
     rejected: list[int] = []
+    swapped: list[int] = []
     seconds = 0.0
     total = total or 0
     for t, image in enumerate(frames):
@@ -199,15 +204,20 @@ def detect_frames(
             raise MotionFileError(f"frame {t}: pose estimator failed ({exc})", source or None) from exc
         seconds += time.perf_counter() - start
         lm = None if raw is None else clean_landmarks(raw, f"frame {t}: ")
-        if lm is not None and not follower.offer(t, lm[:, :2] * (w, h), lm[:, 3]):
-            rejected.append(t)
-            lm = None
+        if lm is not None:
+            decision = follower.offer(t, lm[:, :2] * (w, h), lm[:, 3])
+            if not decision.accepted:
+                rejected.append(t)
+                lm = None
+            elif decision.swapped:
+                swapped.append(t)
+                lm = lm[list(MEDIAPIPE_MIRROR)]
         landmarks.append(lm)
         if progress is not None:
             progress(t + 1, max(total, t + 1))
     if progress is not None and total and len(landmarks) < total:
         progress(len(landmarks), len(landmarks))  # the header over-counted: close the bar
-    return Detections(landmarks, (w, h), fps, source, rejected, seconds)
+    return Detections(landmarks, (w, h), fps, source, rejected, swapped, seconds)
 
 
 def detect_pose(
