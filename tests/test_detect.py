@@ -364,3 +364,28 @@ def test_mediapipe_on_real_frames():
     op = read_keypoints(REALDATA / "pose" / "cam01_json", "body25b")
     col = list(op.joints).index(CANONICAL_JOINTS.index("l_hip"))
     assert np.median(np.linalg.norm(op.points[:5, col] - pts[:, 23], axis=1)) < 60
+
+
+def test_a_mediapipe_without_the_bundled_model_is_refused(monkeypatch, tmp_path):
+    import types
+
+    from eigenmotion.detect.mediapipe_pose import import_mediapipe
+
+    fake = types.ModuleType("mediapipe")
+    fake.__file__ = str(tmp_path / "mediapipe" / "__init__.py")
+    fake.__version__ = "0.10.30"  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "mediapipe", fake)
+    with pytest.raises(MissingExtraError, match=r"mediapipe 0\.10\.30 does not carry the pose_landmark_full model"):
+        import_mediapipe()
+
+
+def test_the_detector_start_up_noise_is_silenced_and_stderr_restored(capfd):
+    import os
+
+    from eigenmotion.detect.mediapipe_pose import _quiet_stderr
+
+    with _quiet_stderr():
+        os.write(2, b"graph log line\n")
+    os.write(2, b"after\n")
+    err = capfd.readouterr().err
+    assert "graph log line" not in err and "after" in err

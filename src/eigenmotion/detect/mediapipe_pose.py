@@ -79,10 +79,9 @@ class MediaPipePose:
             raise ValueError("MediaPipe confidences must lie in [0, 1]")
         mp = import_mediapipe()
         self.version = getattr(mp, "__version__", "?")
-        # the graph's threads log to stderr as it starts: silenced until the first frame is done
-        self._quiet = contextlib.ExitStack()
-        self._quiet.enter_context(_quiet_stderr())
-        try:
+        # the graph's threads log to stderr as they start: silenced while a blank frame, which
+        # finds nobody and leaves no tracking state, makes sure the graph has started
+        with _quiet_stderr():
             self._pose = mp.solutions.pose.Pose(
                 static_image_mode=not video,
                 model_complexity=1,
@@ -91,20 +90,20 @@ class MediaPipePose:
                 min_detection_confidence=min_detection,
                 min_tracking_confidence=min_tracking,
             )
-        except BaseException:
-            self._quiet.close()
-            raise
+            self._pose.process(np.zeros((64, 64, 3), np.uint8))
+        self._found = False  # the landmark stages log once too, when they first run
 
     def estimate(self, image: NDArray[np.uint8]) -> NDArray | None:
         image = np.ascontiguousarray(image[..., :3], dtype=np.uint8)
-        try:
+        if self._found:
             result = self._pose.process(image)
-        finally:
-            self._quiet.close()  # no-op after the first frame
+        else:
+            with _quiet_stderr():
+                result = self._pose.process(image)
         if result.pose_landmarks is None:
             return None
+        self._found = True
         return np.array([[lm.x, lm.y, lm.z, lm.visibility] for lm in result.pose_landmarks.landmark], dtype=float)
 
     def close(self) -> None:
-        self._quiet.close()
         self._pose.close()
