@@ -2,8 +2,10 @@
 
 Layouts: COCO-17 (a COCO results / annotations JSON), OpenPose BODY_25 and BODY_25B (one JSON
 per frame in a folder, or a list of such frames in one file; BODY_25B is COCO-17's order followed
-by neck, head top and the feet, and has to be named: it has BODY_25's size), MediaPipe Pose 33 (JSON: a list of frames,
-each a list of landmarks with normalised x, y and a visibility). Missing detections are NaN.
+by neck, head top and the feet, and has to be named: it has BODY_25's size), MediaPipe Pose 33
+(JSON: a list of frames, each a list of landmarks with normalised x, y and a visibility, or a
+dict with such a list under ``landmarks``; empty or null for a frame without a detection).
+Missing detections are NaN.
 Detector joints are not mocap joint centres (a detector's hip sits higher and wider than the
 mocap hip centre, its "nose" stands in for the head point): expect a few centimetres of
 systematic offset, which the per-joint confidences and a robust loss can absorb.
