@@ -1,6 +1,7 @@
 """MediaPipe Pose (``eigenmotion detect``) against OpenPose BODY_25B on real footage.
 
     python benchmarks/realdata_detection.py [--realdata DIR] [--save DIR] [--json OUT] [--static]
+                                            [--track MODEL --save DIR]
 
 Data: the Pose2Sim demo capture (Pagnon, Domalain, Reveret, Sensors 2021/2022; BSD-3-Clause),
 four calibrated portrait videos (60 fps, about 100 frames) of one person balancing on a beam,
@@ -15,6 +16,12 @@ OpenPose person nearest to MediaPipe's). The OpenPose files are matched to the v
 the number in their names, shifted by an offset; offsets -5..5 are tried and the one with the
 smallest median distance is reported (files without a number, such as the two empty
 ``del_*.json`` files of cameras 3 and 4, match no frame).
+
+``--track MODEL`` then tracks each camera monocularly from its MediaPipe keypoints, as
+``eigenmotion track`` does, and writes the results and overlay videos into ``--save``. The
+calibration's world is Z-up; its cameras are turned into the tracker's Y-up world first
+(world (x, y, z) -> (y, z, x), the axes of Pose2Sim's own TRC), with the image size of each
+video (cameras 1 and 2 are 1080 pixels wide, the calibration says 1088).
 """
 
 from __future__ import annotations
@@ -109,7 +116,10 @@ def main() -> int:
     ap.add_argument("--save", type=Path, help="folder for the MediaPipe keypoint files (camNN_mediapipe33.json)")
     ap.add_argument("--json", type=Path, help="write the figures as JSON")
     ap.add_argument("--static", action="store_true", help="MediaPipe in image mode (no tracking across frames)")
+    ap.add_argument("--track", type=Path, metavar="MODEL", help="also track each camera with this model (needs --save)")
     args = ap.parse_args()
+    if args.track and not args.save:
+        ap.error("--track writes its results into --save DIR")
     videos = sorted((args.realdata / "videos").glob("cam0*.mp4"))
     if not videos:
         print(f"no videos under {args.realdata / 'videos'}: the Pose2Sim balancing capture is not staged here")
@@ -180,9 +190,42 @@ def main() -> int:
         if r["nearest_not_most_confident"]:
             print(f"{r['camera']}: in {r['nearest_not_most_confident']} frames the OpenPose person nearest to "
                   "MediaPipe's is not OpenPose's most confident one")  # fmt: skip
+    if args.track:
+        tracked = track_cameras(args.track, args.realdata, args.save, videos, results)
+        print("\nmonocular tracking from the MediaPipe keypoints (" + str(args.track) + ")")
+        print("camera  frames  mean cost px^2  restarts  overlay")
+        for r in tracked:
+            print(f"{r['camera']:<7} {r['frames']:>6}  {r['mean_cost_px2']:14.1f}  {r['restarts']:>8}  {r['overlay']}")
+        for r, t in zip(results, tracked, strict=True):
+            r["tracking"] = t
     if args.json:
         args.json.write_text(json.dumps(results, indent=1))
     return 0
+
+
+def track_cameras(model: Path, realdata: Path, out: Path, videos: list[Path], results: list[dict]) -> list[dict]:
+    """``eigenmotion track`` on each camera's MediaPipe keypoints, with its camera turned Y-up."""
+    from eigenmotion.cameras import Camera
+    from eigenmotion.cli import main as cli
+    from eigenmotion.io import read_cameras, write_camera
+
+    rig = read_cameras(realdata / "calibration" / "Calib_qualisys.toml")
+    to_y_up = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])  # (x, y, z) -> (y, z, x)
+    tracked = []
+    for video, r, cam in zip(videos, results, rig, strict=True):
+        w, h = r["image_size"]
+        y_up = Camera(cam.K, cam.R_cam_world @ to_y_up.T, cam.t_cam_world, w, h, dist=cam.dist, name=cam.name)
+        cam_file = write_camera(out / f"{video.stem}_camera_y_up.json", y_up)
+        prefix = out / video.stem
+        args = ["track", str(model), "--keypoints", str(out / f"{video.stem}_mediapipe33.json"),
+                "--camera", str(cam_file), "--video", str(video), "--fps", "60", "-o", str(prefix)]  # fmt: skip
+        if cli(args) != 0:
+            raise SystemExit(f"tracking {video.stem} failed")
+        summary = json.loads(prefix.with_suffix(".json").read_text())
+        tracked.append({"camera": video.stem, "frames": summary["frames"], "mean_cost_px2": summary["mean_cost_px2"],
+                        "restarts": len(summary["reinitialised_frames"]),
+                        "overlay": str(prefix.with_name(prefix.name + "_overlay.mp4"))})  # fmt: skip
+    return tracked
 
 
 if __name__ == "__main__":
