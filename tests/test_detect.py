@@ -265,6 +265,7 @@ def test_cli_detect_writes_the_file_and_prints_the_rate(tmp_path, capsys, script
     assert main(["detect", str(tmp_path / "clip.mp4"), "-o", str(tmp_path / "kp.json")]) == 0
     out = capsys.readouterr()
     assert "detected a person in 9/12 frames (75.0 %)" in out.out and "3-4, 8" in out.out
+    assert f"--keypoints {tmp_path / 'kp.json'} --fps 25 " in out.out
     assert "detecting [" in out.err and "12/12" in out.err
     assert read_keypoints(tmp_path / "kp.json", image_size=(W, H)).missing_frames == [3, 4, 8]
     scripted_mediapipe.script = [None] * 12

@@ -23,8 +23,9 @@ def _detect(args) -> int:
     det = _run_detection(args.source, args.fps, args.max_jump, args.min_confidence)
     out = det.write(args.output)
     w, h = det.image_size
+    rate = f" --fps {det.fps:g}" if det.fps else ""
     print(f"wrote {out} (mediapipe33 layout, {det.frames} frames of {w}x{h}; "
-          f"track it with --keypoints {out} and a camera of that image size)")  # fmt: skip
+          f"track it with --keypoints {out}{rate} and a camera of that image size)")  # fmt: skip
     return 0
 
 
