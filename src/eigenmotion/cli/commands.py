@@ -18,6 +18,7 @@ from ..io import find_motion_files, load_motion, read_camera, write_bvh
 from ..models import MotionModel, learn
 from ..recognition import StyleClassifier, segment_labels
 from ..tracking import RefineOptions, TrackerOptions
+from .detect import keypoints_for_track, register_detect
 
 
 def motion_summary(path: Path) -> dict:
@@ -326,6 +327,7 @@ def _track(args) -> int:
         image_size = image_size or (info["width"], info["height"])
     cam, notes = _camera_for(args, image_size)
     estimate_pose = args.estimate_camera or not cam.posed
+    args.keypoints = args.keypoints or keypoints_for_track(args)  # no keypoints: detect them on the video
     kp = read_keypoints(args.keypoints, args.layout, image_size=(cam.width, cam.height))
     kp.check_image(cam.width, cam.height, args.keypoints)
     if kp.missing_frames:
@@ -418,7 +420,7 @@ def _track(args) -> int:
 def register_track(sub) -> None:
     p = sub.add_parser("track", help="track 2D keypoints (COCO-17, OpenPose BODY_25, MediaPipe-33) in 3D")
     p.add_argument("model")
-    p.add_argument("--keypoints", required=True, help="keypoint JSON file (or folder of OpenPose JSON)")
+    p.add_argument("--keypoints", help="keypoint JSON (or folder of OpenPose JSON); default: detect on --video")
     p.add_argument("--camera", help="camera file (.json, OpenCV .yml, .toml rig); with only K (no R, t) its pose is "
                    "estimated from the person; without a file the intrinsics are guessed from the image size")  # fmt: skip
     p.add_argument("--image-size", help="WIDTHxHEIGHT of the images, when there is no --camera or --video")
@@ -428,7 +430,7 @@ def register_track(sub) -> None:
     p.add_argument("--skeleton", choices=["estimated", "model"], default="estimated",
                    help="body proportions estimated from the keypoints (default), or the model's mean skeleton")  # fmt: skip
     p.add_argument("-o", "--output", required=True, help="output path prefix")
-    p.add_argument("--layout", choices=["coco17", "body25", "mediapipe33"])
+    p.add_argument("--layout", choices=["coco17", "body25", "body25b", "mediapipe33"])
     p.add_argument("--fps", type=float, help="frame rate of the keypoints (default: the video's, else 30)")
     p.add_argument("--height", type=float, help="the person's height (m): fixes the scale of the estimated body")
     p.add_argument("--robust", type=float, default=None, metavar="PX", help="Huber loss threshold (pixels)")
@@ -593,5 +595,5 @@ def register_demo(sub) -> None:
 
 REGISTRY = [
     register_info, register_learn, register_sample, register_report, register_track, register_evaluate,
-    register_recognise, register_bench, register_demo,
+    register_recognise, register_bench, register_demo, register_detect,
 ]  # fmt: skip
