@@ -64,7 +64,7 @@ def main() -> None:
                                          drop=drop, every=args.every, refinement=refinement)[0] for t in trials]  # fmt: skip
                 agg = aggregate(res)
                 entry[group] = agg
-                fps.append(agg["fps"])
+                fps.append(agg["tracking_fps"])
             table[f"{name} ({mode})"] = entry
             tr, te = entry["training"], entry["held_out"]
             label = f"{name} ({mode})"

@@ -50,8 +50,9 @@ def test_evaluate_json_and_npz(model_file, tmp_path):
             "--output", str(tmp_path / "npz")]  # fmt: skip
     assert main(args) == 0
     res = json.loads(out.read_text())
-    for key in ("mean_2d_px", "mean_3d_mm", "mean_angle_rad", "frames", "fps", "sequences"):
+    for key in ("mean_2d_px", "mean_3d_mm", "mean_angle_rad", "frames", "tracking_fps", "sequences"):
         assert key in res
+    assert "fps" not in res and res["sequences"][0]["fps"] == 30.0  # the frame rate, per sequence
     assert res["frames"] == 79 and res["mean_3d_mm"] < 200
     z = np.load(tmp_path / "npz" / "07_01.npz")
     assert z["joints3d"].shape == z["joints3d_true"].shape == (79, 19, 3)

@@ -76,3 +76,67 @@ def test_segmentation_through_a_transition_has_one_switch():
         segment_labels(clf, np.full((3, 2), np.nan), fps=30.0)
     with pytest.raises(ValueError, match="1 coefficients per frame; the classifier needs 2"):
         segment_labels(clf, np.zeros((3, 1)), fps=30.0)
+
+
+def _clusters(seed=0):
+    """Styles of 4 subjects (2 trials each, 3 motions per trial) around well separated centres."""
+    rng = np.random.default_rng(seed)
+    centres = {"a": [0, 0], "b": [4, 0], "c": [0, 4], "d": [4, 4]}
+    alpha, labels, trials = [], [], []
+    for lab, c in centres.items():
+        for trial in range(2):
+            for _ in range(3):
+                alpha.append(np.array(c, float) + rng.normal(0, 0.3, 2))
+                labels.append(lab)
+                trials.append(f"{lab}{trial}")
+    return np.array(alpha), labels, trials
+
+
+def test_reject_threshold_separates_known_trials_from_strangers():
+    from eigenmotion.recognition import UNKNOWN, calibrate_styles
+
+    alpha, labels, trials = _clusters()
+    cal = calibrate_styles(alpha, np.ones(2), labels, trials)
+    assert cal.known.max() < cal.threshold < cal.unknown.min()  # separable: no error on the training data
+    assert len(cal.unknown) == len(cal.known) == len(alpha)
+    clf = StyleClassifier(alpha, labels, np.ones(2), reject=cal.threshold)
+    assert clf.predict(np.array([0.2, -0.1])).label == "a"
+    far = clf.predict(np.array([2.0, 2.0]))  # between all clusters: nobody we know
+    assert far.label == UNKNOWN and far.nearest in "abcd"
+    assert StyleClassifier(alpha, labels, np.ones(2)).predict(np.array([2.0, 2.0])).label != UNKNOWN
+
+
+def test_reject_without_repeated_trials_uses_the_stranger_distances():
+    from eigenmotion.recognition import calibrate_styles
+
+    alpha, labels, _ = _clusters()
+    cal = calibrate_styles(alpha, np.ones(2), labels, [f"t{i}" for i in range(len(alpha))])
+    assert len(cal.known) == len(alpha)  # every motion its own trial, but each label has others
+    one = calibrate_styles(alpha, np.ones(2), labels, labels)  # one trial per label: no known distances
+    assert len(one.known) == 0 and one.threshold == pytest.approx(np.quantile(one.unknown, 0.1))
+    assert calibrate_styles(alpha[:6], np.ones(2), labels[:6], trials_of(labels[:6])).threshold is None
+
+
+def trials_of(labels):
+    return [f"{lab}0" for lab in labels]
+
+
+@pytest.mark.slow
+def test_held_out_subjects_are_unknown():
+    """A walk model of subjects 02, 06, 07, 08 (9 trials): held-out trials of 07 and 08 are
+    recognised, subjects 35 and 10 (never seen) are unknown."""
+    from eigenmotion.cycles import detect_cycles
+    from eigenmotion.models import normalise, prepare_trial
+    from eigenmotion.recognition import UNKNOWN
+
+    names = ("02_01", "02_02", "06_01", "07_01", "07_02", "07_09", "08_01", "08_02", "08_03")
+    model, _ = learn([bundled(n) for n in names], "walk")
+    clf = StyleClassifier.from_model(model, reject=True)
+
+    def labels(trial):
+        canon = prepare_trial(bundled(trial)).motion
+        return {clf.predict(model.pca.project(normalise(canon, c, model.key_phases, model.n_samples, True)[0])).label
+                for c in detect_cycles(canon)}  # fmt: skip
+
+    assert labels("07_10") == {"07"} and labels("08_06") == {"08"}
+    assert labels("35_01") == {UNKNOWN} and labels("10_04") == {UNKNOWN}

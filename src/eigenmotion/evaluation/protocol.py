@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -179,6 +180,7 @@ def evaluate_sequence(
     every: int = 1,
     global_style: bool = False,
     refinement: RefineOptions | None = REFINEMENT,
+    progress: Callable[[str], Callable[[int, int], None]] | None = None,
 ) -> tuple[SequenceResult, TrackResult]:
     """Track one mocap sequence from its virtual 2D projections and measure the errors.
 
@@ -186,6 +188,7 @@ def evaluate_sequence(
     model's mean skeleton scaled to the subject's height (an estimated scale). After the
     sliding window, the whole sequence is refined (:func:`refine`) unless ``refinement`` is
     None (the online tracker alone); ``global_style`` refines with one style instead.
+    ``progress(stage)`` ("tracking", "refining") gives a ``report(done, total)`` callback per stage.
     """
     seq = synthetic_sequence(path, joints, noise_px, drop, seed, view, every)
     if skeleton == "own":
@@ -196,11 +199,11 @@ def evaluate_sequence(
         raise ValueError(f"skeleton must be 'own' or 'model', got {skeleton!r}")
     started = time.perf_counter()
     tracker = Tracker(model, skel, options or TrackerOptions())
-    result = tracker.track([seq.term()], seq.n_frames, seq.fps)
+    result = tracker.track([seq.term()], seq.n_frames, seq.fps, progress=progress("tracking") if progress else None)
     if global_style:
         result = fit_global(tracker, [seq.term()], result)
     elif refinement is not None:
-        result = refine(tracker, [seq.term()], result, refinement)
+        result = refine(tracker, [seq.term()], result, refinement, progress=progress("refining") if progress else None)
     return score(seq, result, time.perf_counter() - started), result
 
 
@@ -246,6 +249,6 @@ def aggregate(results: list[SequenceResult]) -> dict:
         "mean_3d_mm": wmean("mean_3d_mm"),
         "mean_angle_rad": wmean("mean_angle_rad"),
         "frames": int(frames.sum()),
-        "fps": float(frames.sum() / total_s) if total_s > 0 else 0.0,
+        "tracking_fps": float(frames.sum() / total_s) if total_s > 0 else 0.0,  # frames tracked per second
         "sequences": [r.summary() for r in results],
     }

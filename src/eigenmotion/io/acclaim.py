@@ -278,6 +278,6 @@ def find_asf(amc_path: Path) -> Path:
     raise MotionFileError(
         f"no ASF skeleton found for this AMC (looked for {subject}.asf"
         + (f"; {len(found)} .asf files in the folder" if found else "")
-        + "); pass skeleton=PATH",
+        + f"); put the subject's ASF file beside it as {subject}.asf (in Python: load_motion(path, skeleton=ASF))",
         amc_path,
     )

@@ -69,14 +69,23 @@ class Keypoints2D:
 
 
 def _rows(layout: str, triples: list, path, where: str) -> tuple[NDArray, NDArray]:
+    """(x, y) and confidence of one pose; a joint with a non-finite number (NaN, inf, null) is
+    a missing detection (confidence 0), as detectors write them."""
     n = SIZES[layout]
-    a = np.asarray(triples, dtype=float)
-    if a.size != 3 * n:
+    try:
+        a = np.asarray([np.nan if v is None else v for v in triples], dtype=float)
+    except (TypeError, ValueError):
+        raise MotionFileError(
+            f"{where}: keypoints must be a flat list of numbers (x, y, confidence, ...)", path
+        ) from None
+    if a.ndim != 1 or a.size != 3 * n:
         raise MotionFileError(f"{where}: {a.size} numbers, a {layout} pose needs {3 * n} (x, y, confidence)", path)
     a = a.reshape(n, 3)
-    if not np.all(np.isfinite(a)):
-        raise MotionFileError(f"{where}: NaN or inf in keypoints", path)
-    return a[:, :2], a[:, 2]
+    bad = ~np.isfinite(a).all(axis=1)
+    xy, conf = a[:, :2].copy(), a[:, 2].copy()
+    xy[bad] = np.nan
+    conf[bad] = 0.0
+    return xy, conf
 
 
 def _assemble(layout: str, frames: list[tuple[NDArray, NDArray] | None], path) -> Keypoints2D:
@@ -94,15 +103,21 @@ def _assemble(layout: str, frames: list[tuple[NDArray, NDArray] | None], path) -
         pts[i] = xy[cols]
         conf[i] = np.clip(c[cols], 0, 1)
     pts[conf <= 0] = np.nan  # confidence 0 means "not detected"
+    # a frame whose every joint is missing (confidence 0, NaN) has no detection either
+    no_detection = ~np.isfinite(pts).all(-1).any(-1)
+    missing = sorted(set(missing) | set(np.flatnonzero(no_detection).tolist()))
     joints = np.array([CANONICAL_JOINTS.index(mapping[c]) for c in cols])
     return Keypoints2D(pts, conf, joints, layout, missing)
 
 
 def _best_person(people: list, key: str, layout: str, path, where: str):
+    """The pose of the most confident person (the sum of its joints' finite confidences)."""
     if not people:
         return None
-    best = max(people, key=lambda p: float(np.sum(np.asarray(p.get(key, [0, 0, 0]), float)[2::3])))
-    return _rows(layout, best.get(key, []), path, where)
+    if not isinstance(people, list) or not all(isinstance(p, dict) for p in people):
+        raise MotionFileError(f"{where}: expected a list of people, each with {key!r}", path)
+    poses = [_rows(layout, p.get(key, []), path, where) for p in people]
+    return max(poses, key=lambda pose: float(np.sum(pose[1])))
 
 
 def read_keypoints(
@@ -131,24 +146,43 @@ def read_keypoints(
         d = json.loads(p.read_text())
     except json.JSONDecodeError as exc:
         raise MotionFileError(f"not JSON: {exc.msg}", p, exc.lineno) from exc
-    layout = layout or _guess(d, p)
-    if layout not in LAYOUTS:
+    except UnicodeDecodeError:
+        raise MotionFileError("not a JSON text file", p) from None
+    if d in ([], {}) or (isinstance(d, dict) and d.get("annotations") == []):
+        raise MotionFileError("holds no keypoints (an empty list)", p)
+    if layout is not None and layout not in LAYOUTS:
         raise MotionFileError(f"unknown keypoint layout {layout!r}; known: {', '.join(LAYOUTS)}", p)
+    try:
+        guessed: str | None = _guess(d, p)
+    except MotionFileError:
+        if layout is None:
+            raise
+        guessed = None
+    if layout is not None and guessed is not None and guessed != layout:
+        raise MotionFileError(f"these are {guessed} keypoints, not {layout}: give --layout {guessed} "
+                              "(or leave --layout out to detect it)", p)  # fmt: skip
+    layout = layout or guessed
     if layout == "coco17":
         anns = d["annotations"] if isinstance(d, dict) and "annotations" in d else d
         if not isinstance(anns, list):
             raise MotionFileError("COCO keypoints must be a list of annotations with image_id and keypoints", p)
         by_frame: dict[int, list] = {}
         for k, a in enumerate(anns):
-            if "image_id" not in a or "keypoints" not in a:
+            if not isinstance(a, dict) or "image_id" not in a or "keypoints" not in a:
                 raise MotionFileError(f"annotation {k} lacks image_id or keypoints", p)
-            by_frame.setdefault(int(a["image_id"]), []).append(a)
+            try:
+                image_id = int(a["image_id"])
+            except (TypeError, ValueError):
+                raise MotionFileError(f"annotation {k}: image_id {a['image_id']!r} is not a frame number", p) from None
+            by_frame.setdefault(image_id, []).append(a)
         first, last = min(by_frame), max(by_frame)
         frames = [_best_person(by_frame.get(i, []), "keypoints", "coco17", p, f"image_id {i}")
                   for i in range(first, last + 1)]  # fmt: skip
         return _assemble("coco17", frames, p)
     if layout == "body25":
         items = d if isinstance(d, list) else [d]
+        if not all(isinstance(f, dict) for f in items):
+            raise MotionFileError('OpenPose keypoints must be frames, each {"people": [...]}', p)
         frames = [_best_person(f.get("people", []), "pose_keypoints_2d", "body25", p, f"frame {i}")
                   for i, f in enumerate(items)]  # fmt: skip
         return _assemble("body25", frames, p)
@@ -157,14 +191,19 @@ def read_keypoints(
         raise MotionFileError("MediaPipe landmarks are normalised: give the image size (width, height)", p)
     w, h = image_size
     frames_mp: list[tuple[NDArray, NDArray] | None] = []
+    if not isinstance(d, list):
+        raise MotionFileError("MediaPipe landmarks must be a list of frames", p)
     for i, fr in enumerate(d):
         lms = fr.get("landmarks") if isinstance(fr, dict) else fr
         if not lms:
             frames_mp.append(None)
             continue
-        if len(lms) != 33:
+        if not isinstance(lms, list) or len(lms) != 33:
             raise MotionFileError(f"frame {i}: {len(lms)} landmarks, MediaPipe Pose has 33", p)
-        triples = [[lm["x"] * w, lm["y"] * h, lm.get("visibility", 1.0)] for lm in lms]
+        try:
+            triples = [v for lm in lms for v in (lm["x"] * w, lm["y"] * h, lm.get("visibility", 1.0))]
+        except (KeyError, TypeError, AttributeError):
+            raise MotionFileError(f"frame {i}: each landmark needs numbers x, y (and visibility)", p) from None
         frames_mp.append(_rows("mediapipe33", triples, p, f"frame {i}"))
     return _assemble("mediapipe33", frames_mp, p)
 

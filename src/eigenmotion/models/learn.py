@@ -265,9 +265,12 @@ def learn(
                         (c.keys[-1] - c.keys[0]) / canon.fps, mirrored, fraction)
             )  # fmt: skip
     if len(report.segments) < 2:
+        reasons = "; ".join(why if Path(where).name in why else f"{Path(where).name}: {why}"
+                            for where, why in report.skipped[:3])  # fmt: skip
+        more = f"; and {len(report.skipped) - 3} more" if len(report.skipped) > 3 else ""
         raise ValueError(
             f"too few {activity} motions to learn from: {len(report.segments)} found in {len(files)} trials"
-            + (f" ({len(report.skipped)} skipped)" if report.skipped else "")
+            + (f" ({len(report.skipped)} skipped: {reasons}{more})" if report.skipped else "")
         )
     data = np.stack([seg.angles for seg in report.segments])
     pca = PCAMotionModel(n_components=n_components, variance=variance, cyclic=cyc).fit(data)

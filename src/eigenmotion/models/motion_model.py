@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import zipfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -179,18 +180,42 @@ class MotionModel:
     @classmethod
     def load(cls, path: str | Path) -> MotionModel:
         p = Path(path)
+        if p.is_dir():
+            raise MotionFileError("is a folder, not a model file", p)
         if not p.is_file():
             raise MotionFileError("model file not found", p)
         try:
+            with p.open("rb") as fh:
+                magic = fh.read(4)
+        except OSError as exc:
+            raise MotionFileError(f"cannot read model file ({exc.strerror or exc})", p) from exc
+        if magic != b"PK\x03\x04":  # every .npz is a zip archive
+            raise MotionFileError(
+                "not an eigenmotion model file (expected the .npz that 'eigenmotion learn' writes)", p
+            )
+        try:
             with np.load(p, allow_pickle=False) as z:
+                if "meta" not in z.files:
+                    raise MotionFileError("not an eigenmotion model file (an .npz without its 'meta' entry)", p)
                 meta = json.loads(str(z["meta"]))
                 arrays = {k: z[k] for k in z.files if k != "meta"}
-        except (OSError, ValueError, KeyError) as exc:
-            raise MotionFileError(f"not an eigenmotion model file ({exc})", p) from exc
-        if meta.get("format") != FORMAT:
+        except MotionFileError:
+            raise
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+            raise MotionFileError(f"not a readable eigenmotion model file ({exc})", p) from exc
+        if not isinstance(meta, dict) or meta.get("format") != FORMAT:
             raise MotionFileError("not an eigenmotion model file (no format tag)", p)
         if meta.get("version") not in (1, FORMAT_VERSION):
             raise MotionFileError(f"model format version {meta.get('version')} is not supported", p)
+        try:
+            return cls._from_file(meta, arrays, p)
+        except (KeyError, ValueError, IndexError, TypeError) as exc:
+            if isinstance(exc, MotionFileError):
+                raise
+            raise MotionFileError(f"model file is malformed ({type(exc).__name__}: {exc})", p) from exc
+
+    @classmethod
+    def _from_file(cls, meta: dict, arrays: dict, p: Path) -> MotionModel:
         if meta["version"] == 1:
             base = canonical_skeleton()
             arrays.update(parents=base.parents, pre_rotations=base.pre_rotations, limits=base.limits)

@@ -306,12 +306,14 @@ def whole_sequence_scales(tracker: Tracker, terms: Sequence, start: TrackResult,
 
 
 def refine(
-    tracker: Tracker, terms: Sequence, start: TrackResult, options: RefineOptions = RefineOptions()
-) -> TrackResult:
+    tracker: Tracker, terms: Sequence, start: TrackResult, options: RefineOptions = RefineOptions(),
+    progress: Callable[[int, int], None] | None = None,
+) -> TrackResult:  # fmt: skip
     """Refine a tracked sequence over all its frames at once (see the module notes).
 
     Returns a new :class:`TrackResult` (``angles`` include the residual); ``start`` is returned
-    unchanged when the refinement fails to produce a finite solution.
+    unchanged when the refinement fails to produce a finite solution. ``progress(done, total)``
+    is told the frames refined so far over all rounds, after each chunk.
     """
     o = options
     n = len(start.mu)
@@ -328,14 +330,18 @@ def refine(
         # window's restart); the later rounds ask for the smoothness
         loose = o.loose_first_round and k == 0 and rounds > 1
         ok = replace(o, sigma_residual_accel=None) if loose else o
-        solved = _solve_chunks(tracker, terms, current, ok, scales, activity, gate)
+        report = (lambda done, _, k=k: progress(k * n + done, rounds * n)) if progress else None
+        solved = _solve_chunks(tracker, terms, current, ok, scales, activity, gate, report)
         if solved is None:
+            if progress:
+                progress(rounds * n, rounds * n)
             return start if current is start else current
         current = solved
     return current
 
 
-def _solve_chunks(tracker, terms, start: TrackResult, o: RefineOptions, scales, activity, gate) -> TrackResult | None:
+def _solve_chunks(tracker, terms, start: TrackResult, o: RefineOptions, scales, activity, gate,
+                  progress=None) -> TrackResult | None:  # fmt: skip
     """One refinement of every frame, chunk by chunk; None when the solve is not finite."""
     n = len(start.mu)
     chunk = max(o.chunk_frames, 2 * o.chunk_overlap + 4)
@@ -359,6 +365,8 @@ def _solve_chunks(tracker, terms, start: TrackResult, o: RefineOptions, scales, 
             angles=_put(current.angles, part, angles),
         )  # fmt: skip
         cost += sol.cost
+        if progress:
+            progress(last, n)
         if last == n:
             break
         first = last - o.chunk_overlap

@@ -196,7 +196,7 @@ def frame_images(folder: Path) -> list[Path]:
     """Image files of a folder of video frames, in name order."""
     files = sorted(p for p in Path(folder).iterdir() if p.suffix.lower() in (".png", ".jpg", ".jpeg"))
     if not files:
-        raise ValueError(f"{folder}: no .png / .jpg frames")
+        raise ValueError(f"{folder}: holds no .png / .jpg frames")
     return files
 
 
@@ -245,23 +245,31 @@ def render_overlay(camera, joints3d_t, keypoints_t, parents, image) -> np.ndarra
     return rgba[:h, :w, :3].copy()
 
 
-def overlay_frames(camera, joints3d, keypoints, parents, images, out: Path) -> list[Path]:
-    """One overlay PNG per video frame in ``out`` (the frames a video tool can join)."""
+def overlay_frames(camera, joints3d, keypoints, parents, images, out: Path, progress=None) -> list[Path]:
+    """One overlay PNG per video frame in ``out`` (the frames a video tool can join);
+    ``progress(done, total)`` is told after each frame."""
     plt = _plt()
     out.mkdir(parents=True, exist_ok=True)
     written = []
-    for t in range(min(len(images), len(joints3d))):
+    total = min(len(images), len(joints3d))
+    for t in range(total):
+        if progress:
+            progress(t, total)
         image = _image_at(images, t)
         rgb = render_overlay(camera, joints3d[t], None if keypoints is None else keypoints[t], parents, image)
         target = out / f"overlay_{t:05d}.png"
         plt.imsave(target, rgb)
         written.append(target)
+    if progress:
+        progress(total, total)
     return written
 
 
-def overlay_video(camera, joints3d, keypoints, parents, video: Path, out: Path, fps: float) -> tuple[Path, dict]:
+def overlay_video(camera, joints3d, keypoints, parents, video: Path, out: Path, fps: float,
+                  progress=None) -> tuple[Path, dict]:  # fmt: skip
     """The overlay drawn on every frame of a video file, encoded as a video at ``out``; returns
-    it and the decoded frames an overlay strip shows ({frame: array})."""
+    it and the decoded frames an overlay strip shows ({frame: array}). ``progress(done, total)``
+    is told after each frame (total: the tracked frames)."""
     from ..io.video import read_video_frames, write_video
 
     keep = set(strip_frames(len(joints3d)))
@@ -274,6 +282,8 @@ def overlay_video(camera, joints3d, keypoints, parents, video: Path, out: Path, 
             if t in keep:
                 kept[t] = image
             yield render_overlay(camera, joints3d[t], None if keypoints is None else keypoints[t], parents, image)
+            if progress:
+                progress(t + 1, len(joints3d))
 
     return write_video(drawn(), out, fps), kept
 

@@ -1,0 +1,84 @@
+"""Checks made before any work: numbers at parse time (argparse ``type=`` functions, so that a
+bad value is reported by argparse as ``argument --fps: ...`` with exit code 2), and the
+optional extras a command needs."""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import math
+from collections.abc import Callable
+from pathlib import Path
+
+
+class UsageError(ValueError):
+    """A problem with how the command was called (an option, a missing extra), reported as one line."""
+
+
+def _number(kind: type, text: str) -> float:
+    try:
+        value = kind(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not {'an integer' if kind is int else 'a number'}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def _checked(kind: type, ok: Callable[[float], bool], need: str) -> Callable[[str], float]:
+    def parse(text: str):
+        value = _number(kind, text)
+        if not ok(value):
+            raise argparse.ArgumentTypeError(f"{text} is out of range: must be {need}")
+        return value
+
+    parse.__name__ = f"{kind.__name__} ({need})"  # argparse names the type in some messages
+    return parse
+
+
+positive_int = _checked(int, lambda v: v >= 1, "an integer >= 1")
+non_negative_int = _checked(int, lambda v: v >= 0, "an integer >= 0")
+positive_float = _checked(float, lambda v: v > 0, "> 0")
+non_negative_float = _checked(float, lambda v: v >= 0, ">= 0")
+fraction = _checked(float, lambda v: 0 <= v < 1, "in [0, 1)")
+variance_fraction = _checked(float, lambda v: 0 < v <= 1, "in (0, 1]")
+integer = _checked(int, lambda v: True, "an integer")
+
+
+def at_least(low: int) -> Callable[[str], float]:
+    return _checked(int, lambda v: v >= low, f"an integer >= {low}")
+
+
+def height_m(text: str) -> float:
+    """A person's height in metres (0.5 to 2.5: a value in centimetres or feet is a mistake)."""
+    value = _number(float, text)
+    if not 0.5 <= value <= 2.5:
+        raise argparse.ArgumentTypeError(f"{text} is out of range: a height in metres, 0.5 to 2.5")
+    return value
+
+
+EXTRAS = {
+    "matplotlib": ("viz", "matplotlib"),
+    "av": ("video", "PyAV"),
+}
+
+
+def installed(module: str) -> bool:
+    return importlib.util.find_spec(module) is not None
+
+
+def require(module: str, what: str) -> None:
+    """Raise :class:`UsageError` naming the pip command when the optional ``module`` is not installed."""
+    extra, name = EXTRAS[module]
+    if not installed(module):
+        raise UsageError(f"{what} needs {name}, which is not installed: pip install 'eigenmotion[{extra}]'")
+
+
+def existing_file(path: str | Path, option: str) -> Path:
+    """An input file that must exist (checked before the work)."""
+    p = Path(path)
+    if not p.exists():
+        raise UsageError(f"{option}: {p}: no such file")
+    if p.is_dir():
+        raise UsageError(f"{option}: {p}: is a folder, expected a file")
+    return p
