@@ -57,6 +57,13 @@ def height_m(text: str) -> float:
     return value
 
 
+def output_path(text: str) -> str:
+    """An output file or folder name (checked further when planned, see :mod:`.outputs`)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("an empty name; give a file or folder name")
+    return text
+
+
 EXTRAS = {
     "matplotlib": ("viz", "matplotlib"),
     "av": ("video", "PyAV"),

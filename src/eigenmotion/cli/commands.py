@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 import warnings
@@ -92,6 +93,8 @@ def _sources(items: list[str], activity: str) -> list:
         path = item[1] if isinstance(item, tuple) else item
         if not Path(path).exists():
             raise UsageError(f"{path}: no such file or folder")
+        if Path(path).is_dir():
+            _motion_files([path], "PATHS")
     return out
 
 
@@ -118,11 +121,16 @@ def _learn(args) -> int:
         target = out.file(args.output, "-o/--output")
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            model, rep = learn(
-                sources, args.activity, n_samples=args.samples, variance=args.variance,
-                n_components=args.components, progress=_progress("learning"), key_frames=keys,
-                native=args.native, mirror=args.mirror,
-            )  # fmt: skip
+            try:
+                model, rep = learn(
+                    sources, args.activity, n_samples=args.samples, variance=args.variance,
+                    n_components=args.components, progress=_progress("learning"), key_frames=keys,
+                    native=args.native, mirror=args.mirror,
+                )  # fmt: skip
+            except ValueError as exc:
+                if args.components and "n_components" in str(exc):  # known only once the motions are cut
+                    raise UsageError(f"--components {args.components}: too many for these motions ({exc})") from exc
+                raise
         for w in caught:
             print(f"warning: {w.message}", file=sys.stderr)
         saved = model.save(target)  # the library adds .npz to other names: keep the name given
@@ -145,7 +153,9 @@ def register_learn(sub) -> None:
         "paths", nargs="*", help="BVH/AMC files or folders (LABEL=PATH for multi-activity); default: bundled"
     )
     p.add_argument("--activity", required=True, help="walk, run, golf, walk+run, ...")
-    p.add_argument("-o", "--output", required=True, help="model file (written under exactly this name)")
+    p.add_argument(
+        "-o", "--output", required=True, type=checks.output_path, help="model file (written under exactly this name)"
+    )
     p.add_argument("--variance", type=checks.variance_fraction, default=0.9,
                    help="choose m as smallest with Q(m) >= this, in (0, 1]")  # fmt: skip
     p.add_argument("--components", type=checks.positive_int, help="number of eigen-motions m (overrides --variance)")
@@ -173,7 +183,7 @@ def _sample(args) -> int:
 def register_sample(sub) -> None:
     p = sub.add_parser("sample", help="draw a motion from a model and write it as BVH")
     p.add_argument("model")
-    p.add_argument("-o", "--output", required=True, help="BVH file")
+    p.add_argument("-o", "--output", required=True, type=checks.output_path, help="BVH file")
     p.add_argument("--seed", type=checks.integer, default=0)
     p.add_argument("--cycles", type=checks.positive_int, default=2, help="cycles of a cyclic model (>= 1)")
     p.add_argument("--scale", type=checks.non_negative_float, default=1.0,
@@ -202,7 +212,7 @@ def _report(args) -> int:
 def register_report(sub) -> None:
     p = sub.add_parser("report", help="write the model figures (PNG; needs the 'viz' extra)")
     p.add_argument("model")
-    p.add_argument("-o", "--output", required=True, help="folder")
+    p.add_argument("-o", "--output", required=True, type=checks.output_path, help="folder")
     p.add_argument("--compare", nargs="*", help="other models whose Q(m) curves share the plot (Fig. 1d)")
     p.set_defaults(run=_report)
 
@@ -279,8 +289,8 @@ def register_evaluate(sub) -> None:
     p.add_argument("--skeleton", choices=["own", "model"], default="own", help="bone lengths used by the tracker")
     p.add_argument("--every", type=checks.positive_int, default=1, help="use every k-th frame (>= 1)")
     p.add_argument("--global", dest="global_style", action="store_true", help="refine with one style for the sequence")
-    p.add_argument("--json", help="summary JSON file")
-    p.add_argument("--output", help="folder for per-sequence npz")
+    p.add_argument("--json", type=checks.output_path, help="summary JSON file")
+    p.add_argument("--output", type=checks.output_path, help="folder for per-sequence npz")
     p.set_defaults(run=_evaluate)
 
 
@@ -290,6 +300,8 @@ TRACK_SUFFIXES = (".bvh", ".npz", ".json")
 def track_prefix(output: str) -> Path:
     """The prefix of ``track``'s outputs: ``-o out/walk.take2`` writes ``out/walk.take2.bvh``, ...;
     a name that already ends in .bvh, .npz or .json loses that suffix (``-o walk.bvh``: ``walk.bvh``, ...)."""
+    if output.endswith(("/", os.sep)) or Path(output).is_dir():
+        raise UsageError(f"-o/--output: {output}: is a folder; give a prefix such as {Path(output) / 'walk'}")
     p = Path(output)
     return p.with_suffix("") if p.suffix.lower() in TRACK_SUFFIXES else p
 
@@ -391,7 +403,7 @@ def register_track(sub) -> None:
     p.add_argument("model")
     p.add_argument("--keypoints", required=True, help="keypoint JSON file (or folder of OpenPose JSON)")
     p.add_argument("--camera", required=True, help="camera file (.json, OpenCV .yml, .toml rig)")
-    p.add_argument("-o", "--output", required=True,
+    p.add_argument("-o", "--output", required=True, type=checks.output_path,
                    help="output prefix: writes PREFIX.bvh, PREFIX.npz, PREFIX.json (and PREFIX_overlay.*)")  # fmt: skip
     p.add_argument("--layout", choices=["coco17", "body25", "mediapipe33"])
     p.add_argument("--fps", type=checks.positive_float,
@@ -462,7 +474,7 @@ def register_recognise(sub) -> None:
     p.add_argument("--every", type=checks.positive_int, default=1, help="with --tracked: use every k-th frame")
     p.add_argument("--no-reject", action="store_true",
                    help="always name the nearest training label (never 'unknown')")  # fmt: skip
-    p.add_argument("--json", help="predictions JSON file")
+    p.add_argument("--json", type=checks.output_path, help="predictions JSON file")
     p.set_defaults(run=_recognise)
 
 
@@ -514,7 +526,7 @@ def register_bench(sub) -> None:
     p.add_argument("--drop", type=checks.fraction, default=0.0)
     _add_tracking_options(p)
     p.add_argument("--seed", type=checks.integer, default=0)
-    p.add_argument("--json", help="results JSON file")
+    p.add_argument("--json", type=checks.output_path, help="results JSON file")
     p.set_defaults(run=_bench)
 
 
@@ -575,7 +587,7 @@ def eval_camera(seq) -> Camera:
 
 def register_demo(sub) -> None:
     p = sub.add_parser("demo", help="learn a walk model from the bundled data and track a held-out walk")
-    p.add_argument("-o", "--output", default="eigenmotion-demo", help="folder")
+    p.add_argument("-o", "--output", default="eigenmotion-demo", type=checks.output_path, help="folder")
     p.add_argument("--trial", default="35_01", help="bundled held-out walk to track (subject 35 or 10)")
     p.add_argument("--every", type=checks.positive_int, default=4,
                    help="track every k-th mocap frame (4: 30 fps, as video)")  # fmt: skip

@@ -20,8 +20,16 @@ def _version() -> str:
         return "unknown"
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with a usage error reported as one line that names the option (the usage
+    itself is one ``--help`` away)."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="eigenmotion",
         description="Learn motion models from motion capture and track people in 3D with them.",
     )
@@ -43,6 +51,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version, or a usage error (already reported)
+        return exc.code if isinstance(exc.code, int) else 2
     except KeyboardInterrupt:
         return _interrupted()
     try:

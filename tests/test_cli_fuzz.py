@@ -1,0 +1,458 @@
+"""A careless user at the command line: every command driven with bad files, bad numbers, bad
+output paths, missing extras and interruptions (Ctrl-C simulated by a KeyboardInterrupt raised
+mid-run, after some outputs were written).
+
+Every case must end with exit code 2 (130 for Ctrl-C, 141 for a closed pipe), exactly one line
+on stderr naming the file or option (nothing for a closed pipe), no traceback, no new file in
+the output folder, and a previous result at the output path left as it was. The bad numbers are
+drawn from pools with a seeded generator. The counts by outcome are printed at the end
+(``pytest -s``)."""
+
+from __future__ import annotations
+
+import json
+import os
+import warnings
+import zipfile
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from eigenmotion.cli import main
+from eigenmotion.io import write_camera
+from eigenmotion.models import learn
+from tests.conftest import DATA, bundled
+
+SEED = 20260101
+OUTCOMES: Counter = Counter()
+
+
+@dataclass
+class Inputs:
+    root: Path
+    model: Path
+    camera: Path
+    keypoints: Path
+    mocap: Path
+    files: dict[str, Path]  # bad files by kind
+
+
+@pytest.fixture(scope="module")
+def inputs(tmp_path_factory) -> Inputs:
+    """A tiny walk model (2 bundled trials, 9 samples per cycle), a camera and 12 frames of
+    COCO keypoints that track, and a zoo of bad files."""
+    from eigenmotion.evaluation.protocol import synthetic_sequence
+    from tests.test_cli import _write_coco
+
+    root = tmp_path_factory.mktemp("fuzz_inputs")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model, _ = learn([bundled("07_01"), bundled("08_01")], "walk", n_samples=9)
+    model_path = model.save(root / "walk.npz")
+    seq = synthetic_sequence(bundled("07_01"), every=8)
+    write_camera(root / "cam.json", seq.camera)
+    _write_coco(root / "kp.json", seq.camera.project(seq.truth[:12]))
+    mocap = bundled("07_01")
+    rng = np.random.default_rng(SEED)
+    bad: dict[str, Path] = {}
+
+    def put(name: str, content: str | bytes) -> None:
+        p = root / name
+        p.write_bytes(content if isinstance(content, bytes) else content.encode())
+        bad[name] = p
+
+    put("empty.npz", b"")
+    put("text.npz", "this is not a model\n")
+    put("random.npz", rng.bytes(300))
+    put("truncated.npz", model_path.read_bytes()[:500])
+    with zipfile.ZipFile(root / "nometa.npz", "w") as z:
+        z.writestr("mean.npy", b"\x93NUMPY")
+    bad["nometa.npz"] = root / "nometa.npz"
+    put("motion_as_model.bvh", (DATA / "tiny.bvh").read_text())
+    put("broken.bvh", "HIERARCHY\nROOT hips\n{\n  OFFSET 0 0 zero\n")
+    put("empty.bvh", "")
+    put("random.amc", rng.bytes(200))
+    put("junk.txt", "hello\n")
+    put("kp_empty.json", "[]")
+    put("kp_notjson.json", "{ not json")
+    put("kp_strings.json", json.dumps([{"image_id": 0, "keypoints": ["a"] * 51}]))
+    put("kp_short.json", json.dumps([{"image_id": 0, "keypoints": [1, 2, 3]}]))
+    put("kp_allnan.json", json.dumps([{"image_id": 0, "keypoints": [None] * 51}]))
+    put("kp_body25.json", json.dumps([{"people": [{"pose_keypoints_2d": [100.0, 100.0, 0.9] * 25}]}]))
+    put("kp_numbers.json", "[1, 2, 3]")
+    put("cam_notjson.json", "{ camera")
+    put("cam_empty.json", "{}")
+    put("cam_text.yml", "this: is: not: opencv\n")
+    put("keys_notjson.json", "[[1, 2")
+    put("keys_list.json", "[1, 2, 3]")
+    (root / "emptydir").mkdir()
+    bad["emptydir"] = root / "emptydir"
+    return Inputs(root, model_path, root / "cam.json", root / "kp.json", mocap, bad)
+
+
+def _tree(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()} | {
+        str(p.relative_to(folder)) + "/": b"" for p in sorted(folder.rglob("*")) if p.is_dir()
+    }
+
+
+def run_case(argv: list[str], out: Path, capsys, expect: int = 2, names: tuple[str, ...] = ()) -> list[str]:
+    """Run one command line; the problems found with its outcome (empty: it behaved)."""
+    before = _tree(out)
+    code = main(argv)
+    captured = capsys.readouterr()
+    err = captured.err
+    lines = err.splitlines()
+    problems = []
+    if code != expect:
+        problems.append(f"exit code {code}, expected {expect}")
+    if "Traceback" in err + captured.out:
+        problems.append("traceback")
+    if expect == 141:
+        if err:
+            problems.append(f"stderr not empty: {err!r}")
+    elif len(lines) != 1:
+        problems.append(f"{len(lines)} lines on stderr: {err!r}")
+    elif names and not any(n in lines[0] for n in names):
+        problems.append(f"stderr does not name {' or '.join(names)}: {lines[0]!r}")
+    after = _tree(out)
+    if after != before:
+        new = sorted(set(after) - set(before))
+        changed = sorted(k for k in before if after.get(k) != before[k])
+        problems.append(f"output folder changed: new {new}, changed or removed {changed}")
+    OUTCOMES[{2: "exit 2, one line", 130: "Ctrl-C: exit 130, one line", 141: "closed pipe: exit 141, silent"}
+             .get(expect, str(expect)) if not problems else "FAILED"] += 1  # fmt: skip
+    return problems
+
+
+def _fill(template: list[str], inp: Inputs, out: Path) -> list[str]:
+    subs = {"{model}": str(inp.model), "{cam}": str(inp.camera), "{kp}": str(inp.keypoints),
+            "{mocap}": str(inp.mocap), "{mocap2}": str(bundled("08_01")), "{out}": str(out)}  # fmt: skip
+    filled = []
+    for a in template:
+        for k, v in subs.items():
+            a = a.replace(k, v)
+        filled.append(a)
+    return filled
+
+
+# every command with its smallest good call; {out} is the output folder
+GOOD = {
+    "info": ["info", "{mocap}"],
+    "learn": ["learn", "--activity", "walk", "{mocap}", "{mocap2}", "-o", "{out}/walk.npz", "--samples", "9"],
+    "sample": ["sample", "{model}", "-o", "{out}/s.bvh"],
+    "report": ["report", "{model}", "-o", "{out}/fig"],
+    "track": ["track", "{model}", "--keypoints", "{kp}", "--camera", "{cam}", "-o", "{out}/t", "--online"],
+    "evaluate": ["evaluate", "{model}", "{mocap}", "--json", "{out}/e.json", "--online", "--every", "8"],
+    "recognise": ["recognise", "{model}", "{mocap}", "--json", "{out}/r.json"],
+    "bench": ["bench", "{mocap}", "--model", "{model}", "--json", "{out}/b.json", "--every", "8"],
+    "demo": ["demo", "-o", "{out}/demo", "--every", "16"],
+}
+
+# option -> (commands that take it, pool of bad values)
+POSITIVE_INT = ["0", "-2", "1.5", "x", "", "nan", "1e9999"]
+BAD_NUMBERS = [
+    ("--variance", ["learn"], ["0", "2", "-0.5", "nan", "inf", "x", "1.01"]),
+    ("--components", ["learn"], ["0", "-1", "2.5", "x"]),
+    ("--samples", ["learn"], ["0", "3", "-9", "x"]),
+    ("--cycles", ["sample"], ["0", "-2", "x", "1.5"]),
+    ("--fps", ["sample", "track"], ["0", "-30", "nan", "inf", "x"]),
+    ("--scale", ["sample"], ["-1", "nan", "x"]),
+    ("--seed", ["sample", "evaluate", "bench"], ["x", "1.5"]),
+    ("--height", ["track"], ["-1", "0", "175", "nan", "x"]),
+    ("--robust", ["track"], ["0", "-3", "nan"]),
+    ("--window", ["track", "evaluate", "bench"], POSITIVE_INT),
+    ("--weights", ["track", "evaluate"], ["0", "-1", "inf"]),
+    ("--components", ["track", "evaluate"], ["-1", "x"]),
+    ("--every", ["evaluate", "recognise", "bench", "demo"], POSITIVE_INT),
+    ("--drop", ["evaluate", "bench"], ["1", "1.0", "-0.1", "2", "nan"]),
+    ("--noise-px", ["evaluate", "bench"], ["-1", "nan", "inf", "x"]),
+    ("--particles", ["bench"], ["0", "-5", "x"]),
+    ("--layers", ["bench"], ["0", "x"]),
+    ("--annealed-particles", ["bench"], ["0"]),
+]
+
+
+def test_bad_numbers_are_refused_at_parse_time(inputs, tmp_path, capsys):
+    rng = np.random.default_rng(SEED)
+    failures = []
+    for flag, commands, pool in BAD_NUMBERS:
+        for command in commands:
+            values = rng.choice(pool, size=min(3, len(pool)), replace=False)
+            for value in values:
+                out = tmp_path / f"{command}{flag}{value}".replace("/", "_")
+                out.mkdir()
+                argv = [*_fill(GOOD[command], inputs, out), flag, str(value)]
+                if problems := run_case(argv, out, capsys, names=(flag,)):
+                    failures.append((argv, problems))
+    assert not failures, "\n".join(f"{' '.join(a)}: {p}" for a, p in failures)
+
+
+def _bad_file_cases(inp: Inputs) -> list[tuple[str, list[str], str]]:
+    """(command, argv template, the bad file's name that the message must name)."""
+    f = inp.files
+    models = ["empty.npz", "text.npz", "random.npz", "truncated.npz", "nometa.npz", "motion_as_model.bvh", "emptydir"]
+    mocaps = ["broken.bvh", "empty.bvh", "random.amc", "junk.txt", "emptydir"]
+    cases = []
+    for name in models:
+        for command in ("sample", "report", "track", "evaluate", "recognise"):
+            cases.append((command, [str(f[name]) if a == "{model}" else a for a in GOOD[command]], name))
+        cases.append(("bench", [str(f[name]) if a == "{model}" else a for a in GOOD["bench"]], name))
+    cases.append(("sample", [str(inp.root / "missing.npz") if a == "{model}" else a for a in GOOD["sample"]],
+                  "missing.npz"))  # fmt: skip
+    for name in mocaps:
+        for command in ("info", "learn", "evaluate", "recognise", "bench"):
+            template = [a for a in GOOD[command] if a != "{mocap2}"]
+            cases.append((command, [str(f[name]) if a == "{mocap}" else a for a in template], name))
+    cases.append(("info", ["info", str(inp.root / "nowhere.bvh")], "nowhere.bvh"))
+    kps = ["kp_empty.json", "kp_notjson.json", "kp_strings.json", "kp_short.json", "kp_allnan.json", "kp_numbers.json",
+           "junk.txt", "emptydir", "random.npz"]  # fmt: skip
+    for name in kps:
+        cases.append(("track", [str(f[name]) if a == "{kp}" else a for a in GOOD["track"]], name))
+    # COCO keypoints read as OpenPose, and OpenPose as COCO: the message says what the file is
+    cases.append(("track", [*GOOD["track"], "--layout", "body25"], "coco17"))
+    cases.append(("track", [str(f["kp_body25.json"]) if a == "{kp}" else a for a in GOOD["track"]]
+                  + ["--layout", "coco17"], "body25"))  # fmt: skip
+    for name in ["cam_notjson.json", "cam_empty.json", "cam_text.yml", "junk.txt", "emptydir", "random.npz"]:
+        cases.append(("track", [str(f[name]) if a == "{cam}" else a for a in GOOD["track"]], name))
+    for name in ["keys_notjson.json", "keys_list.json", "junk.txt"]:
+        cases.append(("learn", [*GOOD["learn"], "--keys", str(f[name])], name))
+    cases.append(("track", [*GOOD["track"], "--frames", str(f["emptydir"])], "emptydir"))
+    cases.append(("track", [*GOOD["track"], "--frames", str(inp.root / "noframes")], "noframes"))
+    cases.append(("track", [*GOOD["track"], "--video", str(f["junk.txt"])], "junk.txt"))
+    cases.append(("track", [*GOOD["track"], "--video", str(inp.root / "none.mp4")], "none.mp4"))
+    cases.append(("track", [*GOOD["track"], "--video", str(f["junk.txt"]), "--frames", str(f["emptydir"])], "--frames"))
+    cases.append(("demo", [*GOOD["demo"], "--trial", "35_02"], "--trial"))  # not bundled
+    cases.append(("demo", [*GOOD["demo"], "--trial", "64_02"], "--trial"))  # a golf swing
+    cases.append(("demo", [*GOOD["demo"], "--trial", "07_01"], "--trial"))  # a training walk
+    cases.append(("learn", ["learn", "--activity", "walk+run", f"wlak={inp.mocap}", "-o", "{out}/m.npz"], "wlak"))
+    two = [str(bundled("07_01")), str(bundled("08_01"))]
+    cases.append(("learn", ["learn", "--activity", "walk", *two, "-o", "{out}/m.npz", "--samples", "9",
+                            "--components", "50"], "--components"))  # fmt: skip
+    return cases
+
+
+def test_bad_files_get_one_line_naming_them(inputs, tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr("eigenmotion.cli.commands.learn", _fast_learn(inputs))
+    failures = []
+    for i, (command, template, name) in enumerate(_bad_file_cases(inputs)):
+        out = tmp_path / f"{i:03d}_{command}"
+        out.mkdir()
+        argv = _fill(template, inputs, out)
+        if problems := run_case(argv, out, capsys, names=(name,)):
+            failures.append((argv, problems))
+    assert not failures, "\n".join(f"{' '.join(a)}: {p}" for a, p in failures)
+
+
+def _fast_learn(inp: Inputs, always: bool = False):
+    """``learn`` as the commands call it, but the bundled-data default (bench, demo) replaced by
+    the tiny model (``always``: every call), and explicit files learned as given."""
+    from eigenmotion.models import MotionModel
+    from eigenmotion.models.learn import LearnReport
+    from eigenmotion.models.learn import learn as real_learn
+
+    def fake(sources, activity, **kw):
+        if always or len(sources) > 5:  # the bundled trials: use the tiny model instead
+            return MotionModel.load(inp.model), LearnReport()
+        return real_learn(sources, activity, **kw)
+
+    return fake
+
+
+def _bad_output_cases(inp: Inputs, out: Path) -> list[tuple[list[str], str]]:
+    """(argv, what the message must name): outputs that cannot be written, checked before the work."""
+    (out / "adir").mkdir()
+    (out / "afile").write_text("previous result\n")
+    cases = []
+    file_outputs = {
+        "learn": "-o", "sample": "-o", "evaluate": "--json", "recognise": "--json", "bench": "--json",
+    }  # fmt: skip
+    for command, flag in file_outputs.items():
+        base = _fill(GOOD[command], inp, out)
+        i = base.index(flag)
+        for bad in (str(out / "adir"), str(out / "afile" / "x.out"), str(out / "afile" / "deeper" / "x.out"), ""):
+            cases.append(([*base[: i + 1], bad, *base[i + 2 :]], flag))
+    for command in ("report", "demo"):
+        base = _fill(GOOD[command], inp, out)
+        i = base.index("-o")
+        for bad in (str(out / "afile"), str(out / "afile" / "sub")):
+            cases.append(([*base[: i + 1], bad, *base[i + 2 :]], "-o"))
+    base = _fill(GOOD["evaluate"], inp, out)
+    cases.append(([*base, "--output", str(out / "afile")], "--output"))
+    track = _fill(GOOD["track"], inp, out)
+    i = track.index("-o")
+    for bad in (str(out / "afile" / "t"), str(out / "adir" / "")):
+        cases.append(([*track[: i + 1], bad, *track[i + 2 :]], "-o"))
+    (out / "t.json").mkdir()  # one of track's outputs is in the way
+    cases.append((track, "t.json"))
+    cases.append(([*track, "--frames", str(inp.root), "--overlay"], "frames"))  # no images in that folder
+    # an output that is one of the command's inputs
+    cases.append((["sample", str(inp.model), "-o", str(inp.model)], "-o"))
+    return cases
+
+
+def test_bad_output_paths_are_refused_before_the_work(inputs, tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    failures = []
+    for argv, name in _bad_output_cases(inputs, out):
+        if problems := run_case(argv, out, capsys, names=(name,)):
+            failures.append((argv, problems))
+    assert not failures, "\n".join(f"{' '.join(a)}: {p}" for a, p in failures)
+
+
+def test_missing_extras_are_named_before_the_work(inputs, tmp_path, capsys, monkeypatch):
+    from eigenmotion.cli import checks
+
+    real = checks.installed
+    failures = []
+    for missing, command, extra in [
+        ("matplotlib", ["report"], "eigenmotion[viz]"),
+        ("matplotlib", ["demo"], "eigenmotion[viz]"),
+        ("matplotlib", ["track", "--overlay"], "eigenmotion[viz]"),
+        ("av", ["track", "--video", str(inputs.files["junk.txt"])], "eigenmotion[video]"),
+    ]:
+        monkeypatch.setattr(checks, "installed", lambda m, missing=missing: m != missing and real(m))
+        out = tmp_path / f"{missing}_{command[0]}{len(command)}"
+        out.mkdir()
+        argv = [*_fill(GOOD[command[0]], inputs, out), *command[1:]]
+        if problems := run_case(argv, out, capsys, names=(f"pip install '{extra}'",)):
+            failures.append((argv, problems))
+    assert not failures, "\n".join(f"{' '.join(a)}: {p}" for a, p in failures)
+
+
+def _interrupt(*_a, **_k):
+    raise KeyboardInterrupt
+
+
+def _after(real, *, calls: int = 1):
+    """``real``, but a KeyboardInterrupt after its ``calls``-th call returned (its output written)."""
+    count = [0]
+
+    def wrapped(*a, **k):
+        value = real(*a, **k)
+        count[0] += 1
+        if count[0] >= calls:
+            raise KeyboardInterrupt
+        return value
+
+    return wrapped
+
+
+def _interruptions(inp: Inputs):
+    """(command, argv template, the function to patch, its replacement factory, previous result paths)."""
+    import eigenmotion.cli.commands as c
+    import eigenmotion.viz.report as viz
+    from eigenmotion.models import MotionModel
+    from eigenmotion.tracking import Tracker
+
+    track_all = [*GOOD["track"], "--overlay"]
+    return [
+        ("info", GOOD["info"], (c, "motion_summary"), lambda real: _interrupt, []),
+        ("learn", GOOD["learn"], (c, "learn"), lambda real: _interrupt, ["walk.npz"]),
+        ("learn", GOOD["learn"], (MotionModel, "save"), _after, ["walk.npz"]),
+        ("sample", GOOD["sample"], (c, "write_bvh"), _after, ["s.bvh"]),
+        ("report", GOOD["report"], (viz, "skeleton_strip"), _after, ["fig/q_curve.png"]),
+        ("track", GOOD["track"], (Tracker, "track"), lambda real: _interrupt, ["t.bvh"]),
+        ("track", [*track_all[:-2], "--overlay"], (c, "refine"), lambda real: _interrupt, ["t.bvh", "t.json"]),
+        ("track", track_all, (viz, "overlay_strip"), lambda real: _interrupt, ["t.bvh", "t.npz", "t.json"]),
+        ("track", track_all, (c.np, "savez"), _after, ["t.npz"]),
+        (
+            "evaluate",
+            [*GOOD["evaluate"], "--output", "{out}/npz"],
+            (c, "aggregate"),
+            lambda real: _interrupt,
+            ["e.json", "npz/07_01.npz"],
+        ),
+        ("recognise", GOOD["recognise"], (c.StyleClassifier, "predict"), lambda real: _interrupt, ["r.json"]),
+        (
+            "bench",
+            GOOD["bench"],
+            ("eigenmotion.evaluation.bench", "track_particles"),
+            lambda real: _interrupt,
+            ["b.json"],
+        ),
+        ("demo", GOOD["demo"], (c, "evaluate_sequence"), lambda real: _interrupt, ["demo/walk_model.npz"]),
+        ("demo", GOOD["demo"], (c, "write_bvh"), _after, ["demo/walk_model.npz", "demo/35_01_tracked.bvh"]),
+    ]
+
+
+def test_ctrl_c_leaves_nothing_and_keeps_the_previous_result(inputs, tmp_path, capsys, monkeypatch):
+    import importlib
+
+    monkeypatch.setattr("eigenmotion.cli.commands.learn", _fast_learn(inputs, always=True))
+    failures = []
+    for i, (command, template, (owner, attr), make, previous) in enumerate(_interruptions(inputs)):
+        out = tmp_path / f"{i:02d}_{command}"
+        out.mkdir()
+        for rel in previous:  # a previous run's results, which must survive
+            (out / rel).parent.mkdir(parents=True, exist_ok=True)
+            (out / rel).write_text(f"previous {rel}\n")
+        target = importlib.import_module(owner) if isinstance(owner, str) else owner
+        with monkeypatch.context() as m:
+            m.setattr(target, attr, make(getattr(target, attr)))
+            argv = _fill(template, inputs, out)
+            if problems := run_case(argv, out, capsys, expect=130, names=("interrupted",)):
+                failures.append((argv, problems))
+    assert not failures, "\n".join(f"{' '.join(a)}: {p}" for a, p in failures)
+
+
+def test_a_closed_pipe_ends_quietly(inputs, tmp_path, capsys, monkeypatch):
+    import sys
+
+    class Closed:
+        def write(self, _text):
+            raise BrokenPipeError(32, "Broken pipe")
+
+        def flush(self):
+            raise BrokenPipeError(32, "Broken pipe")
+
+        def fileno(self):
+            raise ValueError("no descriptor")
+
+    out = tmp_path / "pipe"
+    out.mkdir()
+    for argv in (["info", str(inputs.mocap)], ["info", "--json", str(inputs.mocap)]):
+        with monkeypatch.context() as m:
+            m.setattr(sys, "stdout", Closed())
+            problems = run_case(argv, out, capsys, expect=141)
+        assert not problems, problems
+
+
+def test_good_calls_write_exactly_the_paths_given(inputs, tmp_path, capsys, monkeypatch):
+    """Missing folders are created; names are kept as given; every file written is reported."""
+    monkeypatch.setattr("eigenmotion.cli.commands.learn", _fast_learn(inputs, always=True))
+    out = tmp_path / "good"
+    model = out / "new" / "deeper" / "walk.model"
+    assert main(["learn", "--activity", "walk", str(bundled("07_01")), str(bundled("08_01")), "--samples", "9",
+                 "-o", str(model)]) == 0  # fmt: skip
+    assert model.is_file() and not model.with_name("walk.model.npz").exists()
+    assert main(["sample", str(model), "-o", str(out / "s" / "walk.take2.bvh"), "--cycles", "1"]) == 0
+    assert (out / "s" / "walk.take2.bvh").is_file()
+    assert main(["track", str(model), "--keypoints", str(inputs.keypoints), "--camera", str(inputs.camera),
+                 "-o", str(out / "dots" / "subject35.take2"), "--online", "--overlay"]) == 0  # fmt: skip
+    reported = capsys.readouterr().out
+    for suffix in (".bvh", ".npz", ".json", "_overlay.png"):
+        assert (out / "dots" / f"subject35.take2{suffix}").is_file()
+        assert f"wrote {out / 'dots' / f'subject35.take2{suffix}'}" in reported
+    leftovers = [p for p in out.rglob("*") if ".partial" in p.name or ".previous" in p.name]
+    assert not leftovers
+    OUTCOMES["good call, exit 0"] += 3
+
+
+def test_version(capsys):
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.startswith("eigenmotion ")
+
+
+def test_zz_counts(capsys):
+    """The counts by outcome (printed; the cases above assert each one)."""
+    with capsys.disabled():
+        total = sum(OUTCOMES.values())
+        print(f"\nCLI fuzz: {total} cases: " + ", ".join(f"{n} {k}" for k, n in sorted(OUTCOMES.items())))
+    assert OUTCOMES["FAILED"] == 0
+    if os.environ.get("PYTEST_XDIST_WORKER") is None and total:
+        assert total >= 150
