@@ -259,3 +259,15 @@ def test_model_file_with_a_malformed_contact_field(tmp_path, walk_model):
     path = bad.save(tmp_path / "bad.npz")
     with pytest.raises(MotionFileError, match="contact"):
         MotionModel.load(path)
+
+
+def test_angles_alone_equal_the_pose_in_chunks():
+    """``angles`` (no derivatives, chunk by chunk) is psi itself, for one style or one per frame."""
+    from eigenmotion.models import PCAMotionModel
+
+    rng = np.random.default_rng(4)
+    pca = PCAMotionModel(n_components=3).fit(rng.normal(size=(6, 9, 5)))
+    mu = rng.uniform(-2, 3, 50)
+    alpha = rng.normal(size=(50, 3))
+    np.testing.assert_allclose(pca.angles(mu, alpha, chunk=7), pca.pose(mu, alpha).pose, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(pca.angles(mu, alpha[0], chunk=16), pca.pose(mu, alpha[0]).pose, rtol=0, atol=1e-13)

@@ -86,6 +86,10 @@ class MotionModel:
         """psi(mu, alpha): joint angles (F, D) with derivatives in alpha and mu."""
         return self.pca.pose(mu, alpha)
 
+    def angles(self, mu, alpha) -> NDArray:
+        """psi(mu, alpha) alone, (F, D), in bounded memory for any F (see :meth:`PCAMotionModel.angles`)."""
+        return self.pca.angles(mu, alpha)
+
     def contact_probability(self, mu: NDArray) -> NDArray | None:
         """(F, 4) probability that each foot point is planted at phases ``mu`` (the training
         motions' contact fraction, interpolated linearly; periodic for cyclic models), or None
@@ -122,7 +126,7 @@ class MotionModel:
         mu = np.arange(n) / (dur * fps)
         if not self.cyclic:
             mu = np.linspace(0.0, 1.0, n)
-        angles = self.pose(mu, np.asarray(alpha, float)).pose
+        angles = self.angles(mu, np.asarray(alpha, float))
         rest = self.skeleton.rest_positions()
         height = -min(rest[:, 1].min(), 0.0) + 0.02
         root = np.zeros((n, 3))

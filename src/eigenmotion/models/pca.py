@@ -200,6 +200,20 @@ class PCAMotionModel:
         d_mu = dat[:, 0] + np.einsum("fk,fkd->fd", coef, dat[:, 1:])
         return PoseEval(pose, np.swapaxes(at[:, 1:], 1, 2), d_mu)
 
+    def angles(self, mu: NDArray, alpha: NDArray, chunk: int = 2048) -> NDArray:
+        """psi(mu, alpha) alone, (F, D): :meth:`pose` without its derivatives, evaluated
+        ``chunk`` phases at a time, so that a long sequence needs no (m + 1, F, 4, D) basis."""
+        mu = np.atleast_1d(np.asarray(mu, float))
+        a = np.asarray(alpha, float)
+        out = np.empty((len(mu), self.mean_.shape[-1]))
+        for start in range(0, len(mu), chunk):
+            part = slice(start, start + chunk)
+            idx, w, _ = spline_weights(mu[part], self.n_samples, self.cyclic)
+            at = np.einsum("kfsd,fs->fkd", self._basis[:, idx], w)  # (f, m + 1, D)
+            coef = np.broadcast_to(a if a.ndim == 1 else a[part], (len(at), self.n_components_))
+            out[part] = at[:, 0] + np.einsum("fk,fkd->fd", coef, at[:, 1:])
+        return out
+
     # ------------------------------------------------------------- densities
     def log_prior(self, alpha: NDArray) -> NDArray:
         """log N(alpha; 0, diag(lambda_1..m)), the PPCA prior on style."""

@@ -342,7 +342,7 @@ class Tracker:
             s_prev = s
             if progress and (t % 25 == 0 or t == n_frames - 1):
                 progress(t + 1, n_frames)
-        angles = self.model.pose(out_mu, out_alpha).pose
+        angles = self.model.angles(out_mu, out_alpha)
         joints = forward(self.skel, out_g[:, :3], out_g[:, 3:], angles)
         return TrackResult(out_alpha, out_mu, out_g, angles, joints, cost, iters, self.skel, fps, reinit)
 
@@ -366,7 +366,7 @@ class Tracker:
             return out.reshape((n_frames,) + x.shape[1:])
 
         alpha, mu, g = interp(coarse.alpha), interp(coarse.mu), interp(coarse.g)
-        angles = self.model.pose(mu, alpha).pose
+        angles = self.model.angles(mu, alpha)
         nearest = np.minimum(np.round(t).astype(int), len(idx) - 1)
         return TrackResult(alpha, mu, g, angles, forward(self.skel, g[:, :3], g[:, 3:], angles), coarse.cost[nearest],
                            coarse.iterations[nearest], self.skel, fps, [int(i) * k for i in coarse.reinitialised])  # fmt: skip
