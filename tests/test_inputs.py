@@ -81,6 +81,37 @@ def test_keypoint_bad_input(tmp_path):
         read_keypoints(p)
 
 
+def test_nan_inf_and_null_keypoints_are_missing_detections(tmp_path):
+    """Detectors write NaN (or null) for joints they did not find: those joints are missing, a
+    frame with none left is a missing frame, and the rest of the file is read."""
+    p = _coco(tmp_path, frames=3)
+    anns = json.loads(p.read_text())
+    anns[0]["keypoints"][5 * 3] = None  # l_shoulder x
+    anns[0]["keypoints"][11 * 3 + 2] = None  # l_hip confidence
+    anns[1]["keypoints"] = [None] * 51  # nothing at all in frame 1
+    p.write_text(json.dumps(anns).replace("null", "NaN", 2))
+    kp = read_keypoints(p)
+    col = {CANONICAL_JOINTS[j]: i for i, j in enumerate(kp.joints)}
+    assert np.isnan(kp.points[0, col["l_shoulder"]]).all() and kp.confidence[0, col["l_shoulder"]] == 0
+    assert np.isnan(kp.points[0, col["l_hip"]]).all()
+    assert np.isfinite(kp.points[0, col["r_hip"]]).all() and np.isfinite(kp.points[2]).all()
+    assert kp.missing_frames == [1]
+
+
+def test_keypoints_in_another_layout_or_empty_are_named(tmp_path):
+    coco = _coco(tmp_path)
+    with pytest.raises(MotionFileError, match="these are coco17 keypoints, not body25: give --layout coco17"):
+        read_keypoints(coco, "body25")
+    empty = tmp_path / "empty.json"
+    for text in ("[]", "{}", '{"annotations": []}'):
+        empty.write_text(text)
+        with pytest.raises(MotionFileError, match=r"empty\.json: holds no keypoints"):
+            read_keypoints(empty, "coco17")
+    empty.write_text('[{"image_id": 0, "keypoints": ["a", "b"]}]')
+    with pytest.raises(MotionFileError, match="flat list of numbers"):
+        read_keypoints(empty)
+
+
 def test_wrong_image_size_is_detected(tmp_path):
     kp = read_keypoints(_coco(tmp_path))
     kp.check_image(640, 480)
