@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
 from collections.abc import Sequence
 
 from ..errors import MotionFileError
@@ -56,7 +57,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         return _interrupted()
     try:
-        return int(args.run(args) or 0)
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning
+            return int(args.run(args) or 0)
     except KeyboardInterrupt:
         return _interrupted()
     except BrokenPipeError:
@@ -66,6 +69,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:  # e.g. a disk that filled up or a folder that went away while writing
         where = f"{exc.filename}: " if exc.filename else ""
         return _error(f"{where}{exc.strerror or exc}")
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning from the library as one line, without its source line."""
+    progress_end()
+    print(f"warning: {' '.join(str(message).split())}", file=sys.stderr)
 
 
 def _interrupted() -> int:

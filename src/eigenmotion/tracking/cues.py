@@ -36,7 +36,11 @@ def limb_activity(skel: Skeleton, terms: Sequence, n_frames: int, fps: float) ->
         kp = term.keypoints
         hips = 0.5 * (kp[:, cols["l_hip"]] + kp[:, cols["r_hip"]])
         rel = np.stack([kp[:, cols["l_ankle"]] - hips, kp[:, cols["r_ankle"]] - hips], axis=1)
-        height = np.nanmedian(np.linalg.norm(kp[:, cols["l_ankle"]] - hips, axis=-1)) * 2.0
+        leg = np.linalg.norm(kp[:, cols["l_ankle"]] - hips, axis=-1)
+        leg = leg[np.isfinite(leg)]
+        if len(leg) == 0:  # no frame shows the left leg: no activity to measure
+            break
+        height = float(np.median(leg)) * 2.0
         # displacement over a quarter second: keypoint noise adds the same error to any
         # difference, so a longer baseline keeps it small against the limbs' real motion
         speed = _displacement_rate(rel, fps).mean(-1) / max(height, 1.0)
