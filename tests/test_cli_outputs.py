@@ -127,3 +127,15 @@ def test_progress_bars_draw_only_when_asked(monkeypatch, capsys):
     assert capsys.readouterr().err == "\n"
     report(10, 10)
     assert capsys.readouterr().err.endswith("10/10\n")
+
+
+def test_a_folder_that_cannot_be_written_is_named(tmp_path, monkeypatch):
+    import tempfile
+
+    def refuse(**_):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(tempfile, "mkdtemp", refuse)  # as a read-only folder would (even for root)
+    with pytest.raises(UsageError, match=r"-o: cannot write in folder .*: Permission denied"), Outputs() as out:
+        out.file(tmp_path / "new" / "a.npz", "-o")
+    assert _files(tmp_path) == []  # the folder made for it is removed again
