@@ -28,19 +28,34 @@ from pathlib import Path
 import numpy as np
 
 
-def peak_rss_mb() -> float:
-    """Peak resident memory of this process so far (Linux reports kilobytes)."""
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-
-
-def current_rss_mb() -> float:
+def _status_mb(field: str) -> float | None:
     try:
         for line in Path("/proc/self/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
+            if line.startswith(field + ":"):
                 return float(line.split()[1]) / 1024.0
     except OSError:
         pass
-    return float("nan")
+    return None
+
+
+def current_rss_mb() -> float:
+    return _status_mb("VmRSS") or float("nan")
+
+
+def reset_peak() -> bool:
+    """Start the peak (VmHWM) afresh from the current RSS (Linux >= 4.0), so that the peak of
+    the tracking alone is measured, not that of the imports and the kernels' compilation."""
+    try:
+        Path("/proc/self/clear_refs").write_text("5")
+    except OSError:
+        return False
+    return True
+
+
+def peak_rss_mb() -> float:
+    """Peak resident memory since :func:`reset_peak` (else since the start; ``ru_maxrss``)."""
+    hwm = _status_mb("VmHWM")
+    return hwm if hwm is not None else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def child(model_path: str, frames: int, refine_too: bool, seed: int) -> dict:
@@ -65,6 +80,10 @@ def child(model_path: str, frames: int, refine_too: bool, seed: int) -> dict:
     tracker = Tracker(model, model.skeleton, TrackerOptions())
     # compile the kernels on a few frames first, so that the figures are the tracking's own
     tracker.track([term.subset(np.arange(10))], 10, fps)
+    if refine_too:
+        refine(tracker, [term.subset(np.arange(10))], tracker.track([term.subset(np.arange(10))], 10, fps))
+    compile_peak = peak_rss_mb()
+    reset = reset_peak()
     before_peak, before_now = peak_rss_mb(), current_rss_mb()
     started = time.perf_counter()
     result = tracker.track([term], frames, fps)
@@ -72,6 +91,8 @@ def child(model_path: str, frames: int, refine_too: bool, seed: int) -> dict:
     after_window = peak_rss_mb()
     out = {
         "frames": frames,
+        "peak_reset": reset,
+        "peak_with_compilation_mb": round(compile_peak, 1),
         "rss_before_mb": round(before_now, 1),
         "peak_before_mb": round(before_peak, 1),
         "peak_after_window_mb": round(after_window, 1),
@@ -84,10 +105,11 @@ def child(model_path: str, frames: int, refine_too: bool, seed: int) -> dict:
         "reinitialised": len(result.reinitialised),
     }
     if refine_too:
+        reset_peak()
         started = time.perf_counter()
         refine(tracker, [term], result, RefineOptions())
         out["refine_fps"] = round(frames / (time.perf_counter() - started), 1)
-        out["peak_after_refine_mb"] = round(peak_rss_mb(), 1)
+        out["peak_refine_mb"] = round(peak_rss_mb(), 1)  # from the RSS after tracking
     return out
 
 
@@ -134,13 +156,14 @@ def main() -> int:
                 return 1
             row = json.loads(done.stdout.strip().splitlines()[-1])
             rows.append(row)
-            growth = row["peak_after_window_mb"] - row["peak_before_mb"]
-            print(f"{n:>7d} frames: window tracker {row['window_fps']:.0f} frames/s; peak RSS {row['peak_before_mb']:.0f} MB "
-                  f"before tracking (sequence and keypoints), {row['peak_after_window_mb']:.0f} MB after "
-                  f"(+{growth:.0f} MB, {growth * 2**20 / n:.0f} bytes/frame; the outputs hold "
-                  f"{row['output_bytes_per_frame']} bytes/frame)"
-                  + (f"; refinement {row['refine_fps']:.0f} frames/s, peak {row['peak_after_refine_mb']:.0f} MB"
-                     if args.refine else ""))  # fmt: skip
+            growth = row["peak_after_window_mb"] - row["rss_before_mb"]
+            print(f"{n:>7d} frames: window tracker {row['window_fps']:.0f} frames/s; RSS {row['rss_before_mb']:.0f} MB "
+                  f"before tracking (the sampled sequence and its keypoints in memory), peak while tracking "
+                  f"{row['peak_after_window_mb']:.0f} MB (+{growth:.1f} MB, {growth * 2**20 / n:.0f} bytes/frame; "
+                  f"the outputs hold {row['output_bytes_per_frame']} bytes/frame)"
+                  + (f"; refinement {row['refine_fps']:.0f} frames/s, peak {row['peak_refine_mb']:.0f} MB"
+                     if args.refine else "")
+                  + ("" if row["peak_reset"] else " [peak not resettable: includes the compilation]"))  # fmt: skip
             sys.stdout.flush()
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=2))
