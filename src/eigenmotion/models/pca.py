@@ -200,7 +200,7 @@ class PCAMotionModel:
         d_mu = dat[:, 0] + np.einsum("fk,fkd->fd", coef, dat[:, 1:])
         return PoseEval(pose, np.swapaxes(at[:, 1:], 1, 2), d_mu)
 
-    def angles(self, mu: NDArray, alpha: NDArray, chunk: int = 2048) -> NDArray:
+    def angles(self, mu: NDArray, alpha: NDArray, chunk: int = 256) -> NDArray:
         """psi(mu, alpha) alone, (F, D): :meth:`pose` without its derivatives, evaluated
         ``chunk`` phases at a time, so that a long sequence needs no (m + 1, F, 4, D) basis."""
         mu = np.atleast_1d(np.asarray(mu, float))

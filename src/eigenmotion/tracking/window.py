@@ -25,6 +25,16 @@ from .lm import LMOptions, levenberg_marquardt
 from .terms import JointProjectionTerm
 
 
+def joint_positions(skel: Skeleton, g: NDArray, angles: NDArray, chunk: int = 4096) -> NDArray:
+    """World joints (T, J, 3) of root poses g (T, 6) and angles (T, D), ``chunk`` frames at a
+    time: a long sequence needs no (T, J, 3, 3) joint frames at once."""
+    out = np.empty((len(g), skel.n_joints, 3))
+    for start in range(0, len(g), chunk):
+        part = slice(start, start + chunk)
+        out[part] = forward(skel, g[part, :3], g[part, 3:], angles[part])
+    return out
+
+
 @dataclass(frozen=True)
 class TrackerOptions:
     """Window size, iteration count and the prior weights of eq. 10, as standard deviations.
@@ -343,7 +353,7 @@ class Tracker:
             if progress and (t % 25 == 0 or t == n_frames - 1):
                 progress(t + 1, n_frames)
         angles = self.model.angles(out_mu, out_alpha)
-        joints = forward(self.skel, out_g[:, :3], out_g[:, 3:], angles)
+        joints = joint_positions(self.skel, out_g, angles)
         return TrackResult(out_alpha, out_mu, out_g, angles, joints, cost, iters, self.skel, fps, reinit)
 
     def _track_every(self, k, terms, n_frames, fps, mu0, g0, alpha0, progress) -> TrackResult:
@@ -368,7 +378,7 @@ class Tracker:
         alpha, mu, g = interp(coarse.alpha), interp(coarse.mu), interp(coarse.g)
         angles = self.model.angles(mu, alpha)
         nearest = np.minimum(np.round(t).astype(int), len(idx) - 1)
-        return TrackResult(alpha, mu, g, angles, forward(self.skel, g[:, :3], g[:, 3:], angles), coarse.cost[nearest],
+        return TrackResult(alpha, mu, g, angles, joint_positions(self.skel, g, angles), coarse.cost[nearest],
                            coarse.iterations[nearest], self.skel, fps, [int(i) * k for i in coarse.reinitialised])  # fmt: skip
 
     def _recover(
