@@ -3,7 +3,6 @@ detection stage of ``eigenmotion track --video`` when no keypoints are given."""
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 
@@ -29,17 +28,13 @@ def _detect(args) -> int:
     return 0
 
 
-def keypoints_for_track(args) -> str:
-    """``track --video FILE`` without ``--keypoints``: detect on the video, write
-    ``<output>_keypoints.json`` beside the tracking results, and return its path."""
+def keypoints_for_track(args, path: Path) -> str:
+    """``track --video FILE`` without ``--keypoints``: detect on the video, write the keypoints
+    to ``path`` (``track`` plans it beside its results, ``<output>_keypoints.json``), and return it."""
     if not args.video:
         raise ValueError("give the keypoints (--keypoints KP.json), or a video to detect them on (--video FILE)")
-    out = Path(args.output)
     det = _run_detection(args.video, args.fps, 0.2, 0.5)
-    path = det.write(out.with_name(out.name + "_keypoints.json"))
-    print(f"wrote {path}")
-    sys.stdout.flush()
-    return str(path)
+    return str(det.write(path))
 
 
 def register_detect(sub) -> None:

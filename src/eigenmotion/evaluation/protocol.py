@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -242,6 +243,7 @@ def evaluate_sequence(
     focal_scale: float = 1.0,
     elevation: float = 0.0,
     body_prior: BodyPrior | None = None,
+    progress: Callable[[str], Callable[[int, int], None]] | None = None,
 ) -> tuple[SequenceResult, TrackResult]:
     """Track one mocap sequence from its virtual 2D projections and measure the errors.
 
@@ -253,7 +255,8 @@ def evaluate_sequence(
     (intrinsics from the image size, the pose estimated); ``focal_scale`` multiplies the focal
     length the tracker is given (a wrong focal length). After the sliding window, the whole
     sequence is refined (:func:`refine`) unless ``refinement`` is None (the online tracker
-    alone); ``global_style`` refines with one style instead.
+    alone); ``global_style`` refines with one style instead. ``progress(stage)`` ("tracking",
+    "refining") gives a ``report(done, total)`` callback per stage.
     """
     if skeleton not in SKELETONS:
         raise ValueError(f"skeleton must be one of {', '.join(SKELETONS)}, got {skeleton!r}")
@@ -271,11 +274,13 @@ def evaluate_sequence(
     if skeleton != "estimated" and camera == "full" and focal_scale == 1.0:
         skel = own if skeleton == "own" else scaled_skeleton(model, seq, opts)
         tracker = Tracker(model, skel, opts)
-        result = tracker.track([seq.term()], seq.n_frames, seq.fps)
+        result = tracker.track([seq.term()], seq.n_frames, seq.fps, progress=progress("tracking") if progress else None)
         if global_style:
             result = fit_global(tracker, [seq.term()], result)
         elif refinement is not None:
-            result = refine(tracker, [seq.term()], result, refinement)
+            result = refine(
+                tracker, [seq.term()], result, refinement, progress=progress("refining") if progress else None
+            )
         return score(seq, result, time.perf_counter() - started, inputs=inputs), result
     if global_style:
         raise ValueError("the global one-style fit runs with the own or model skeleton and the full camera")
@@ -296,6 +301,7 @@ def evaluate_sequence(
     out = track_observations(
         model, lambda c: [JointProjectionTerm(c, seq.keypoints, seq.joints)], seq.n_frames, seq.fps, cam,
         estimate_pose=camera != "full", skeleton=skel_given, body=body, options=opts, refinement=refinement,
+        progress=progress,
     )  # fmt: skip
     inputs["notes"] = out.notes
     return score(seq, out.result, time.perf_counter() - started, out.camera, inputs), out.result
@@ -345,6 +351,6 @@ def aggregate(results: list[SequenceResult]) -> dict:
         "pa_mpjpe_mm": wmean("pa_mpjpe_mm"),
         "mean_angle_rad": wmean("mean_angle_rad"),
         "frames": int(frames.sum()),
-        "fps": float(frames.sum() / total_s) if total_s > 0 else 0.0,
+        "tracking_fps": float(frames.sum() / total_s) if total_s > 0 else 0.0,  # frames tracked per second
         "sequences": [r.summary() for r in results],
     }

@@ -57,11 +57,12 @@ class TrackedSequence:
     notes: list[str] = field(default_factory=list)
 
 
-def _track(model, skel, terms, n_frames, fps, options, refinement, body, progress) -> TrackResult:
+def _track(model, skel, terms, n_frames, fps, options, refinement, body, progress, label="") -> TrackResult:
     tracker = Tracker(model, skel, options)
-    result = tracker.track(terms, n_frames, fps, progress=progress)
+    result = tracker.track(terms, n_frames, fps, progress=progress("tracking" + label) if progress else None)
     if refinement is not None:
-        result = refine(tracker, terms, result, refinement, body)
+        result = refine(tracker, terms, result, refinement, body,
+                        progress=progress("refining" + label) if progress else None)  # fmt: skip
     return result
 
 
@@ -85,7 +86,7 @@ def track_observations(
     camera_height: float | None = None,
     options: TrackerOptions = DEFAULT_OPTIONS,
     refinement: RefineOptions | None = DEFAULT_REFINEMENT,
-    progress: Callable[[int, int], None] | None = None,
+    progress: Callable[[str], Callable[[int, int], None]] | None = None,
 ) -> TrackedSequence:
     """Track ``n_frames`` of observations (``make_terms(camera)`` builds the terms seen through
     a camera) with what is known; see the module notes.
@@ -93,7 +94,7 @@ def track_observations(
     ``skeleton`` fixes the body; otherwise ``body`` estimates it (needs ``refinement``), and
     with neither the model's mean skeleton is used. ``estimate_pose`` ignores the camera's
     pose (only its intrinsics are used). ``camera_height`` (m) is the camera's known height
-    above the floor.
+    above the floor. ``progress(stage)`` gives a ``report(done, total)`` callback per stage.
     """
     if body is not None and refinement is None:
         raise ValueError("estimating the body needs the whole-sequence refinement")
@@ -108,8 +109,9 @@ def track_observations(
     result: TrackResult | None = None
     for k in range(passes):
         last = k == passes - 1
+        label = "" if last else (" (camera pass)" if estimate_pose else " (scale pass)")
         result = _track(model, skeleton, make_terms(cam), n_frames, fps, options, refinement,
-                        body if estimating_body else None, progress if last else None)  # fmt: skip
+                        body if estimating_body else None, progress, label)  # fmt: skip
         if last:
             break
         if estimate_pose:

@@ -383,13 +383,15 @@ def whole_sequence_scales(tracker: Tracker, terms: Sequence, start: TrackResult,
 def refine(
     tracker: Tracker, terms: Sequence, start: TrackResult, options: RefineOptions = RefineOptions(),
     body: BodyFit | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> TrackResult:  # fmt: skip
     """Refine a tracked sequence over all its frames at once (see the module notes).
 
     Returns a new :class:`TrackResult` (``angles`` include the residual); ``start`` is returned
     unchanged when the refinement fails to produce a finite solution. With ``body`` the
     skeleton's offsets are estimated too (the result's ``skeleton``); a sequence longer than a
-    chunk has them estimated on its first chunk, then is refined with them.
+    chunk has them estimated on its first chunk, then is refined with them. ``progress(done,
+    total)`` is told the frames refined so far over all rounds, after each chunk.
     """
     o = options
     n = len(start.mu)
@@ -403,7 +405,8 @@ def refine(
                        iterations=start.iterations[first])  # fmt: skip
         est = refine(tracker, [term.subset(first) for term in terms], part, o, body).skeleton
         joints = forward(est, start.g[:, :3], start.g[:, 3:], start.angles)
-        return refine(tracker.with_skeleton(est), terms, replace(start, skeleton=est, joints3d=joints), o)
+        return refine(tracker.with_skeleton(est), terms, replace(start, skeleton=est, joints3d=joints), o,
+                      progress=progress)  # fmt: skip
     activity = tracker.limb_activity(terms, n, start.fps) if tracker.model.cyclic else None
     current = start
     rounds = max(1, o.noise_rounds) if o.estimate_noise else 1
@@ -418,15 +421,18 @@ def refine(
         # window's restart); the later rounds ask for the smoothness
         loose = o.loose_first_round and k == 0 and rounds > 1
         ok = replace(o, sigma_residual_accel=None) if loose else o
-        solved = _solve_chunks(tracker, terms, current, ok, scales, activity, gate, body)
+        report = (lambda done, _, k=k: progress(k * n + done, rounds * n)) if progress else None
+        solved = _solve_chunks(tracker, terms, current, ok, scales, activity, gate, body, report)
         if solved is None:
+            if progress:
+                progress(rounds * n, rounds * n)
             return start if current is start else current
         current = solved
     return current
 
 
 def _solve_chunks(
-    tracker, terms, start: TrackResult, o: RefineOptions, scales, activity, gate, body=None
+    tracker, terms, start: TrackResult, o: RefineOptions, scales, activity, gate, body=None, progress=None
 ) -> TrackResult | None:
     """One refinement of every frame, chunk by chunk (with ``body``: in one); None when the
     solve is not finite."""
@@ -454,6 +460,8 @@ def _solve_chunks(
             angles=_put(current.angles, part, angles),
         )  # fmt: skip
         cost += sol.cost
+        if progress:
+            progress(last, n)
         if last == n:
             break
         first = last - o.chunk_overlap
