@@ -29,11 +29,11 @@ ROWS = {
     "lab": dict(skeleton="own", camera="full"),
     "estimated": dict(skeleton="estimated", camera="full"),
     "estimated+intrinsics": dict(skeleton="estimated", camera="intrinsics"),
-    "estimated+intrinsics, 20 deg down": dict(skeleton="estimated", camera="intrinsics", elevation=20.0),
-    "estimated+intrinsics, noisy": dict(skeleton="estimated", camera="intrinsics", noise_px=2.0, drop=0.1),
+    "estimated+intrinsics 20deg-down": dict(skeleton="estimated", camera="intrinsics", elevation=20.0),
+    "estimated+intrinsics noisy": dict(skeleton="estimated", camera="intrinsics", noise_px=2.0, drop=0.1),
     "estimated+guess": dict(skeleton="estimated", camera="guess"),
-    "estimated+intrinsics, focal x0.8": dict(skeleton="estimated", camera="intrinsics", focal_scale=0.8),
-    "estimated+intrinsics, focal x1.2": dict(skeleton="estimated", camera="intrinsics", focal_scale=1.2),
+    "estimated+intrinsics focal-x0.8": dict(skeleton="estimated", camera="intrinsics", focal_scale=0.8),
+    "estimated+intrinsics focal-x1.2": dict(skeleton="estimated", camera="intrinsics", focal_scale=1.2),
 }
 
 

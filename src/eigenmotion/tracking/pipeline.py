@@ -9,6 +9,8 @@ what the user has, and says what it had to estimate:
 - the camera's pose: given, or estimated from the upright, floor-bound person when only the
   intrinsics are known (:mod:`eigenmotion.shape.ground`): a first pass from a level camera,
   then the sequence is tracked again from the estimated pose;
+- two passes whenever something is estimated: the second starts from the first's body (and
+  camera), so that the sliding window tracks with proportions near the person's;
 - the scale: from the person's height; else from the camera's height above the floor (a full
   camera, or a height the user gives), through the floor the tracked feet stand on; else the
   result is up to scale (the body at the prior's mean stature).
@@ -23,7 +25,7 @@ import numpy as np
 
 from ..cameras import Camera
 from ..models import MotionModel
-from ..shape import stature
+from ..shape import STATURE_ALLOWANCE_M, stature, with_offsets
 from ..shape.ground import camera_from_ground, ground_from_body, level_camera
 from ..skeleton import Skeleton
 from .refine import BodyFit, RefineOptions, refine
@@ -66,6 +68,12 @@ def _track(model, skel, terms, n_frames, fps, options, refinement, body, progres
     return result
 
 
+def _at_stature(skeleton: Skeleton, height: float) -> Skeleton:
+    """The skeleton scaled to a standing height of ``height``."""
+    ratio = (height - STATURE_ALLOWANCE_M) / (stature(skeleton) - STATURE_ALLOWANCE_M)
+    return with_offsets(skeleton, skeleton.offsets * ratio)
+
+
 def _camera_height(result: TrackResult, camera: Camera) -> float:
     """The camera's height above the floor the tracked feet stand on."""
     joints_cam = camera.to_camera(result.joints3d)
@@ -105,28 +113,30 @@ def track_observations(
     if skeleton is None:
         skeleton = body.prior.skeleton(body.stature) if body is not None else model.skeleton
     cam = level_camera(camera) if estimate_pose else camera
-    passes = 2 if (estimate_pose or scale_from_floor) else 1
+    passes = 2 if (estimate_pose or estimating_body) else 1
     result: TrackResult | None = None
     for k in range(passes):
         last = k == passes - 1
-        label = "" if last else (" (camera pass)" if estimate_pose else " (scale pass)")
+        label = "" if last else " (first pass)"
         result = _track(model, skeleton, make_terms(cam), n_frames, fps, options, refinement,
                         body if estimating_body else None, progress, label)  # fmt: skip
         if last:
             break
+        scale = 1.0
         if estimate_pose:
             up, h_cam = ground_from_body(cam.to_camera(result.joints3d))
             if camera_height is not None:
                 scale = camera_height / h_cam
                 h_cam = camera_height
-            else:
-                scale = 1.0
             cam = camera_from_ground(camera, up, h_cam)
-        else:
+        elif scale_from_floor:
             scale = (cam.center_world[1] if camera_height is None else camera_height) / _camera_height(result, cam)
-        if scale_from_floor and body is not None:
-            body = replace(body, height=float(np.clip(stature(result.skeleton) * scale, 0.8, 2.4)))
-            skeleton = body.prior.skeleton(body.stature)
+        if estimating_body and body is not None:
+            # the next pass starts from this pass's body (at the height the floor gave, if it did):
+            # the window tracks better with proportions near the person's than with the prior's mean
+            if scale_from_floor:
+                body = replace(body, height=float(np.clip(stature(result.skeleton) * scale, 0.8, 2.4)))
+            skeleton = _at_stature(result.skeleton, body.stature)
     assert result is not None
     if estimate_pose:
         tilt = np.degrees(np.arcsin(np.clip(cam.R_cam_world[2, 1], -1, 1)))
