@@ -16,7 +16,9 @@ from ..evaluation import aggregate, evaluate_sequence
 from ..io import find_motion_files, load_motion, read_camera, write_bvh
 from ..models import MotionModel, learn
 from ..recognition import StyleClassifier, segment_labels
-from ..tracking import RefineOptions, TrackerOptions, refine
+from ..tracking import RefineOptions, TrackerOptions, outside_model, refine
+
+OUTSIDE_WARNING = 0.2  # track warns when more than this fraction of the frames is outside the model
 
 
 def motion_summary(path: Path) -> dict:
@@ -197,7 +199,8 @@ def _evaluate(args) -> int:
         )  # fmt: skip
         results.append(seq)
         print(f"{f.name}: {seq.frames} frames, 2D {seq.mean_2d_px:.2f} px, 3D {seq.mean_3d_mm:.1f} mm, "
-              f"angle {seq.mean_angle_rad:.3f} rad, {seq.frames / seq.seconds:.0f} frames/s"
+              f"angle {seq.mean_angle_rad:.3f} rad, {seq.frames / seq.seconds:.0f} frames/s, "
+              f"outside the model {100 * seq.outside_model_fraction:.0f} %"
               + (f", re-initialised at frames {seq.reinitialised[:10]}" if seq.reinitialised else ""))  # fmt: skip
         if args.output:
             out = Path(args.output)
@@ -281,6 +284,7 @@ def _track(args) -> int:
     result = tracker.track([term], len(kp.points), fps, progress=_progress("tracking"))
     if (refinement := _refinement(args)) is not None:
         result = refine(tracker, [term], result, refinement)
+    outside = outside_model(tracker, [term], result, refinement=refinement)
     out = Path(args.output)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_bvh(result.motion(), out.with_suffix(".bvh"))
@@ -291,7 +295,11 @@ def _track(args) -> int:
         "reinitialised_frames": result.reinitialised, "mean_cost_px2": float(result.cost.mean()),
         "alpha": result.alpha.tolist(), "mu": result.mu.tolist(), "g": result.g.tolist(),
         "joints3d": result.joints3d.round(5).tolist(), "cost": result.cost.tolist(),
+        "outside_model": outside.outside_model.tolist(), "outside_model_fraction": outside.outside_model_fraction,
     }  # fmt: skip
+    if outside.outside_model_fraction > OUTSIDE_WARNING:
+        print(f"warning: {100 * outside.outside_model_fraction:.0f} % of the frames look outside the {model.activity} "
+              f"model ({_flagged_spans(outside.outside_model)}); do not trust the result there", file=sys.stderr)  # fmt: skip
     if "+" in model.activity:  # a multi-activity model: which activity, frame by frame
         segments = segment_labels(StyleClassifier.from_model(model, by="activity"), result.alpha, fps)
         summary["activity_segments"] = [{"activity": g.label, "start": g.start, "end": g.end} for g in segments]
@@ -306,18 +314,26 @@ def _track(args) -> int:
                   "overlaying the first ones", file=sys.stderr)  # fmt: skip
         if args.video:
             video_out, kept = overlay_video(cam, result.joints3d, term.keypoints, result.skeleton.parents,
-                                            Path(args.video), out.with_name(out.name + "_overlay.mp4"), fps)  # fmt: skip
+                                            Path(args.video), out.with_name(out.name + "_overlay.mp4"), fps,
+                                            flagged=outside.outside_model)  # fmt: skip
             images = kept
             print(f"wrote {video_out}")
         overlay_strip(cam, result.joints3d, term.keypoints, result.skeleton.parents,
-                      out.with_name(out.name + "_overlay.png"), images=images)  # fmt: skip
+                      out.with_name(out.name + "_overlay.png"), images=images, flagged=outside.outside_model)  # fmt: skip
         if args.frames:
             overlay_frames(cam, result.joints3d, term.keypoints, result.skeleton.parents, images,
-                           out.with_name(out.name + "_overlay"))  # fmt: skip
+                           out.with_name(out.name + "_overlay"), flagged=outside.outside_model)  # fmt: skip
     print(f"tracked {len(result.mu)} frames; mean cost {result.cost.mean():.2f} px^2 per frame"
           + (f"; windows re-initialised at frames {result.reinitialised[:10]}" if result.reinitialised else ""))  # fmt: skip
     print(f"wrote {out.with_suffix('.bvh')}, {out.with_suffix('.npz')}, {out.with_suffix('.json')}")
     return 0
+
+
+def _flagged_spans(flags, limit: int = 5) -> str:
+    """``frames 3-20, 41-60`` for the runs of True in ``flags``."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], np.asarray(flags, int), [0]])))
+    spans = [f"{a}-{b - 1}" for a, b in zip(edges[::2], edges[1::2], strict=True)]
+    return "frames " + ", ".join(spans[:limit]) + (", ..." if len(spans) > limit else "")
 
 
 def register_track(sub) -> None:

@@ -26,6 +26,7 @@ from ..retarget import CANONICAL_JOINTS, FAMILY_MAPS, retarget, source_points
 from ..skeleton import Skeleton
 from ..tracking import JointProjectionTerm, Tracker, TrackerOptions, TrackResult
 from ..tracking.refine import RefineOptions, fit_global, refine
+from ..tracking.trust import OutsideModel, outside_model
 
 REFINEMENT = RefineOptions()  # evaluate's default: the whole-sequence refinement after the window
 PAPER9 = ("l_ankle", "r_ankle", "l_knee", "r_knee", "chest", "head", "l_shoulder", "l_elbow", "l_wrist")
@@ -80,11 +81,13 @@ class SequenceResult:
     mean_angle_rad: float
     seconds: float
     reinitialised: list[int] = field(default_factory=list)
+    outside_model_fraction: float = 0.0  # frames the model does not describe (tracking.trust)
     arrays: dict = field(default_factory=dict, repr=False)
 
     def summary(self) -> dict:
         return {k: getattr(self, k) for k in ("path", "frames", "fps", "mean_2d_px", "mean_3d_mm",
-                                               "mean_angle_rad", "seconds", "reinitialised")}  # fmt: skip
+                                               "mean_angle_rad", "seconds", "reinitialised",
+                                               "outside_model_fraction")}  # fmt: skip
 
 
 def local_rotations(skel, g: NDArray, angles: NDArray) -> NDArray:
@@ -128,11 +131,13 @@ class SyntheticSequence:
 
 
 def synthetic_sequence(
-    path: str | Path, joints: str = "all", noise_px: float = 0.0, drop: float = 0.0, seed: int = 0,
+    path: str | Path | Motion, joints: str = "all", noise_px: float = 0.0, drop: float = 0.0, seed: int = 0,
     view: str = "side", every: int = 1,
 ) -> SyntheticSequence:  # fmt: skip
-    """Project a mocap file through the protocol's virtual camera, with optional noise and drops."""
-    motion = load_motion(path).without_leading_rest_frame()[::every]
+    """Project a mocap file (or a loaded Motion) through the protocol's virtual camera, with
+    optional noise and drops."""
+    motion = (path if isinstance(path, Motion) else load_motion(path)).without_leading_rest_frame()[::every]
+    path = (motion.source or "motion") if isinstance(path, Motion) else path
     fam, truth = source_points(motion)
     truth_canon = retarget(motion, exact=True).motion  # the subject's own body, as exact as it gets
     cam = virtual_camera(truth, view)
@@ -149,8 +154,10 @@ def synthetic_sequence(
     return SyntheticSequence(str(path), fam, motion.fps, truth, truth_canon, cam, kp, sel)
 
 
-def score(seq: SyntheticSequence, result: TrackResult, seconds: float) -> SequenceResult:
-    """The protocol's three errors of a tracked sequence."""
+def score(
+    seq: SyntheticSequence, result: TrackResult, seconds: float, outside: OutsideModel | None = None
+) -> SequenceResult:
+    """The protocol's three errors of a tracked sequence (and, given, which frames are outside the model)."""
     cam, truth, truth_canon = seq.camera, seq.truth, seq.truth_canonical
     skel = result.skeleton
     e2d = np.linalg.norm(cam.project(result.joints3d) - cam.project(truth), axis=-1)
@@ -158,17 +165,20 @@ def score(seq: SyntheticSequence, result: TrackResult, seconds: float) -> Sequen
     g_true = np.concatenate([truth_canon.root_position, truth_canon.root_rotation], axis=1)
     eang = joint_angle_error(skel, g_true, truth_canon.angles, result.g, result.angles)
     names = [FAMILY_MAPS[seq.family][c] for c in CANONICAL_JOINTS]
+    arrays = {"joint_names": np.array(names), "joints3d": result.joints3d, "joints3d_true": truth,
+              "alpha": result.alpha, "mu": result.mu, "g": result.g, "camera": np.array(json.dumps(cam.to_dict()))}  # fmt: skip
+    if outside is not None:
+        arrays["outside_model"] = outside.outside_model
+        arrays.update({f"trust_{k}": v for k, v in outside.scores.items()})
     return SequenceResult(
         seq.path, seq.n_frames, seq.fps, float(e2d.mean()), float(e3d.mean()), float(eang.mean()), seconds,
-        result.reinitialised,
-        {"joint_names": np.array(names), "joints3d": result.joints3d, "joints3d_true": truth,
-         "alpha": result.alpha, "mu": result.mu, "g": result.g, "camera": np.array(json.dumps(cam.to_dict()))},
+        result.reinitialised, outside.outside_model_fraction if outside is not None else 0.0, arrays,
     )  # fmt: skip
 
 
 def evaluate_sequence(
     model: MotionModel,
-    path: str | Path,
+    path: str | Path | Motion,
     options: TrackerOptions | None = None,
     joints: str = "all",
     noise_px: float = 0.0,
@@ -201,7 +211,8 @@ def evaluate_sequence(
         result = fit_global(tracker, [seq.term()], result)
     elif refinement is not None:
         result = refine(tracker, [seq.term()], result, refinement)
-    return score(seq, result, time.perf_counter() - started), result
+    seconds = time.perf_counter() - started
+    return score(seq, result, seconds, outside_model(tracker, [seq.term()], result, refinement=refinement)), result
 
 
 def scale_skeleton(base: Skeleton, scale: float) -> Skeleton:

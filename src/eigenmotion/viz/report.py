@@ -176,9 +176,19 @@ def model_report(model: MotionModel, out: Path, extra: dict[str, MotionModel] | 
     return files
 
 
-def _draw_overlay(ax, camera, joints3d_t, keypoints_t, parents, image=None) -> None:
+OUTSIDE_COLOUR = "#d62728"  # frames flagged outside the motion model: shaded and labelled in this colour
+
+
+def _draw_overlay(ax, camera, joints3d_t, keypoints_t, parents, image=None, flagged: bool = False) -> None:
     if image is not None:
         ax.imshow(image, extent=(0, camera.width, camera.height, 0))
+    if flagged:  # outside the model: a red veil over the frame, a label and a red frame border
+        ax.add_patch(_plt().Rectangle((0, 0), camera.width, camera.height, color=OUTSIDE_COLOUR, alpha=0.18, lw=0))
+        ax.text(0.03 * camera.width, 0.06 * camera.height, "outside model", color=OUTSIDE_COLOUR, fontsize=8,
+                fontweight="bold", va="top")  # fmt: skip
+        for side in ax.spines.values():
+            side.set_edgecolor(OUTSIDE_COLOUR)
+            side.set_linewidth(3)
     uv = camera.project(joints3d_t)
     for j, p in enumerate(parents):
         if p >= 0:
@@ -212,17 +222,33 @@ def _image_at(images, t: int):
     return _plt().imread(image) if isinstance(image, str | Path) else image
 
 
-def overlay_strip(camera, joints3d, keypoints, parents, path: Path, frames: int = 8, images=None) -> Path:
+def _flag(flagged, t: int) -> bool:
+    return flagged is not None and t < len(flagged) and bool(flagged[t])
+
+
+def overlay_strip(camera, joints3d, keypoints, parents, path: Path, frames: int = 8, images=None,
+                  flagged=None) -> Path:  # fmt: skip
     """Projected tracked skeleton (lines) over the observed 2D joints (dots), a strip of frames,
     drawn on the video frames when ``images`` are given (Fig. 12): image files or arrays, one
-    per tracked frame, or a {frame: array} dict holding at least :func:`strip_frames`."""
+    per tracked frame, or a {frame: array} dict holding at least :func:`strip_frames`.
+    ``flagged`` (per-frame booleans, e.g. :attr:`OutsideModel.outside_model`) shades the frames
+    outside the model, and a band under the strip shows all flagged frames of the sequence."""
     plt = _plt()
     fig, axes = plt.subplots(1, frames, figsize=(2 * frames, 2.4))
     for ax, t in zip(np.atleast_1d(axes), strip_frames(len(joints3d), frames), strict=True):
         _draw_overlay(
-            ax, camera, joints3d[t], None if keypoints is None else keypoints[t], parents, _image_at(images, t)
-        )
-        ax.set_title(f"frame {t}", fontsize=8)
+            ax, camera, joints3d[t], None if keypoints is None else keypoints[t], parents, _image_at(images, t),
+            _flag(flagged, t),
+        )  # fmt: skip
+        ax.set_title(f"frame {t}" + (" (outside model)" if _flag(flagged, t) else ""), fontsize=8,
+                     color=OUTSIDE_COLOUR if _flag(flagged, t) else "black")  # fmt: skip
+    if flagged is not None and np.any(flagged):
+        band = fig.add_axes((0.02, 0.01, 0.96, 0.04))
+        band.imshow(np.asarray(flagged, float)[None], aspect="auto", cmap="Reds", vmin=0.0, vmax=1.6,
+                    extent=(0, len(flagged), 0, 1))  # fmt: skip
+        band.set_yticks([])
+        band.tick_params(labelsize=6, pad=1)
+        band.set_title(f"outside the model: {100 * float(np.mean(flagged)):.0f} % of the frames", fontsize=7, pad=1)
     return _save(plt, fig, path, dpi=100)
 
 
@@ -231,13 +257,13 @@ def strip_frames(n_frames: int, frames: int = 8) -> list[int]:
     return [int(t) for t in np.linspace(0, n_frames - 1, frames).astype(int)]
 
 
-def render_overlay(camera, joints3d_t, keypoints_t, parents, image) -> np.ndarray:
-    """One frame's overlay at the image's own size, as an RGB uint8 array."""
+def render_overlay(camera, joints3d_t, keypoints_t, parents, image, flagged: bool = False) -> np.ndarray:
+    """One frame's overlay at the image's own size, as an RGB uint8 array (shaded when ``flagged``)."""
     plt = _plt()
     h, w = image.shape[:2]
     fig = plt.figure(figsize=(w / 100, h / 100), dpi=100)
     ax = fig.add_axes((0, 0, 1, 1))
-    _draw_overlay(ax, camera, joints3d_t, keypoints_t, parents, image)
+    _draw_overlay(ax, camera, joints3d_t, keypoints_t, parents, image, flagged)
     ax.axis("off")
     fig.canvas.draw()
     rgba = np.asarray(fig.canvas.buffer_rgba())
@@ -245,23 +271,27 @@ def render_overlay(camera, joints3d_t, keypoints_t, parents, image) -> np.ndarra
     return rgba[:h, :w, :3].copy()
 
 
-def overlay_frames(camera, joints3d, keypoints, parents, images, out: Path) -> list[Path]:
-    """One overlay PNG per video frame in ``out`` (the frames a video tool can join)."""
+def overlay_frames(camera, joints3d, keypoints, parents, images, out: Path, flagged=None) -> list[Path]:
+    """One overlay PNG per video frame in ``out`` (the frames a video tool can join); frames
+    ``flagged`` outside the model are shaded."""
     plt = _plt()
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for t in range(min(len(images), len(joints3d))):
         image = _image_at(images, t)
-        rgb = render_overlay(camera, joints3d[t], None if keypoints is None else keypoints[t], parents, image)
+        rgb = render_overlay(camera, joints3d[t], None if keypoints is None else keypoints[t], parents, image,
+                             _flag(flagged, t))  # fmt: skip
         target = out / f"overlay_{t:05d}.png"
         plt.imsave(target, rgb)
         written.append(target)
     return written
 
 
-def overlay_video(camera, joints3d, keypoints, parents, video: Path, out: Path, fps: float) -> tuple[Path, dict]:
-    """The overlay drawn on every frame of a video file, encoded as a video at ``out``; returns
-    it and the decoded frames an overlay strip shows ({frame: array})."""
+def overlay_video(camera, joints3d, keypoints, parents, video: Path, out: Path, fps: float,
+                  flagged=None) -> tuple[Path, dict]:  # fmt: skip
+    """The overlay drawn on every frame of a video file, encoded as a video at ``out`` (frames
+    ``flagged`` outside the model shaded); returns it and the decoded frames an overlay strip
+    shows ({frame: array})."""
     from ..io.video import read_video_frames, write_video
 
     keep = set(strip_frames(len(joints3d)))
@@ -273,7 +303,8 @@ def overlay_video(camera, joints3d, keypoints, parents, video: Path, out: Path, 
                 break
             if t in keep:
                 kept[t] = image
-            yield render_overlay(camera, joints3d[t], None if keypoints is None else keypoints[t], parents, image)
+            yield render_overlay(camera, joints3d[t], None if keypoints is None else keypoints[t], parents, image,
+                                 _flag(flagged, t))  # fmt: skip
 
     return write_video(drawn(), out, fps), kept
 
