@@ -131,17 +131,89 @@ def targets(every: int, thresholds: TrustThresholds | None, out: dict) -> None:
         out["targets"][group] = {"outside_model_fraction": frac, "frames": total, "sequences": rows}
 
 
+# OpenPose BODY_25B (COCO-17's order, then 17 neck, 18 head top, 19-21 left big toe / small toe /
+# heel, 22-24 right) -> canonical joints; the pelvis is the middle of the hips
+BODY25B = {0: "head", 17: "chest", 5: "l_shoulder", 6: "r_shoulder", 7: "l_elbow", 8: "r_elbow", 9: "l_wrist",
+           10: "r_wrist", 11: "l_hip", 12: "r_hip", 13: "l_knee", 14: "r_knee", 15: "l_ankle", 16: "r_ankle",
+           19: "l_toe", 22: "r_toe"}  # fmt: skip
+Z_UP_TO_Y_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # (x, y, z)_Y-up = (x, z, -y)_Z-up
+
+
+def body25b_term(folder: Path, camera):
+    """A projection term of one camera's OpenPose BODY_25B JSON folder (the most confident
+    person per frame; confidence 0 = missing)."""
+    from eigenmotion.retarget import CANONICAL_JOINTS
+    from eigenmotion.tracking import JointProjectionTerm
+
+    names = [*BODY25B.values(), "pelvis"]
+    joints = np.array([CANONICAL_JOINTS.index(n) for n in names])
+    files = sorted(folder.glob("*.json"))
+    kp = np.full((len(files), len(names), 2), np.nan)
+    conf = np.zeros((len(files), len(names)))
+    for t, f in enumerate(files):
+        people = json.loads(f.read_text()).get("people", [])
+        if not people:
+            continue
+        rows = [np.asarray(p["pose_keypoints_2d"], float).reshape(-1, 3) for p in people]
+        best = max(rows, key=lambda r: float(r[:, 2].sum()))
+        for k, i in enumerate(BODY25B):
+            if best[i, 2] > 0:
+                kp[t, k], conf[t, k] = best[i, :2], best[i, 2]
+        if best[11, 2] > 0 and best[12, 2] > 0:
+            kp[t, -1], conf[t, -1] = 0.5 * (best[11, :2] + best[12, :2]), min(best[11, 2], best[12, 2])
+    return JointProjectionTerm(camera, kp, joints, conf), len(files)
+
+
+def real_capture(root: Path, out: dict, model) -> None:
+    """The Pose2Sim balancing capture: each camera tracked monocularly through the walk model
+    (60 frames/s, its calibration's world turned Y-up with the floor at y = 0)."""
+    from eigenmotion.cameras import Camera
+    from eigenmotion.io import read_cameras
+    from eigenmotion.tracking import Tracker, outside_model, refine
+
+    rows = []
+    for cam in read_cameras(root / "calibration" / "Calib_qualisys.toml"):
+        cam = Camera(
+            cam.K, cam.R_cam_world @ Z_UP_TO_Y_UP.T, cam.t_cam_world, cam.width, cam.height, cam.dist, cam.name
+        )
+        folder = root / "pose" / f"cam{cam.name[-2:]}_json"
+        term, n = body25b_term(folder, cam)
+        tracker = Tracker(model, model.skeleton, TrackerOptions())
+        started = time.perf_counter()
+        result = refine(tracker, [term], tracker.track([term], n, 60.0), RefineOptions())
+        flags = outside_model(tracker, [term], result)
+        head, pelvis = result.joints3d[:, 12, 1], result.joints3d[:, 0, 1]  # canonical head, pelvis
+        upright = float(np.mean(head > pelvis))
+        floor = float(np.median(result.joints3d[:, [4, 8], 1].min(axis=1)))  # lower toe's height, median
+        rows.append({"camera": cam.name, "frames": n, "fps": 60.0, "outside_model_fraction": flags.outside_model_fraction,
+                     "restarts": len(result.reinitialised), "upright_fraction": upright, "toe_height_m": floor})  # fmt: skip
+        print(f"  real balancing   {cam.name:12s} {n:4d} frames at 60 fps: outside {100 * flags.outside_model_fraction:5.1f} %"
+              f" ({len(result.reinitialised)} restarts, head above pelvis in {100 * upright:.0f} % of frames, "
+              f"{time.perf_counter() - started:.0f} s; " + " ".join(f"{k} {100 * v:.0f}%" for k, v in flags.reasons().items())
+              + ")", flush=True)  # fmt: skip
+    total = sum(r["frames"] for r in rows)
+    frac = sum(r["outside_model_fraction"] * r["frames"] for r in rows) / max(total, 1)
+    print(f"real balancing: {100 * frac:.1f} % of {total} frames outside the model")
+    out["targets"]["real balancing"] = {"outside_model_fraction": frac, "frames": total, "sequences": rows}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--every", type=int, default=4, help="every k-th mocap frame (4: 30 fps)")
     ap.add_argument("--calibrate", action="store_true", help="set the thresholds from the training walks first")
+    ap.add_argument("--real", help="the Pose2Sim balancing capture's folder (real data; BODY_25B detections)")
+    ap.add_argument("--real-only", action="store_true", help="only the real capture")
     ap.add_argument("--json")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     started = time.perf_counter()
     out: dict = {"every": args.every}
     thresholds = calibrate(args.every, out) if args.calibrate else None
-    targets(args.every, thresholds, out)
+    if not args.real_only:
+        targets(args.every, thresholds, out)
+    if args.real:
+        out.setdefault("targets", {})
+        real_capture(Path(args.real), out, walk_model(set(TRAINING_SUBJECTS)))
     print(f"{time.perf_counter() - started:.0f} s")
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2))

@@ -53,9 +53,11 @@ def test_evaluate_json_and_npz(model_file, tmp_path):
     for key in ("mean_2d_px", "mean_3d_mm", "mean_angle_rad", "frames", "fps", "sequences"):
         assert key in res
     assert res["frames"] == 79 and res["mean_3d_mm"] < 200
+    assert 0.0 <= res["sequences"][0]["outside_model_fraction"] <= 1.0
     z = np.load(tmp_path / "npz" / "07_01.npz")
     assert z["joints3d"].shape == z["joints3d_true"].shape == (79, 19, 3)
     assert "lfemur" in list(z["joint_names"])
+    assert z["outside_model"].shape == (79,) and z["outside_model"].dtype == bool
 
 
 def _write_coco(path, uv):
@@ -86,10 +88,31 @@ def _track_walk(model_file, tmp_path):
     return seq, json.loads((tmp_path / "out" / "walk.json").read_text())
 
 
-def test_track_from_coco_keypoints(model_file, tmp_path):
+def test_track_from_coco_keypoints(model_file, tmp_path, capsys):
     seq, summary = _track_walk(model_file, tmp_path)
     assert summary["frames"] == seq.n_frames and summary["layout"] == "coco17"
     assert len(load_motion(tmp_path / "out" / "walk.bvh")) == seq.n_frames
+    # a walk through a walk model: per-frame flags, few of them set, and no warning
+    flags = summary["outside_model"]
+    assert len(flags) == seq.n_frames and all(isinstance(f, bool) for f in flags)
+    assert summary["outside_model_fraction"] == pytest.approx(np.mean(flags)) and np.mean(flags) <= 0.05
+    assert "outside the walk model" not in capsys.readouterr().err
+
+
+def test_track_warns_when_the_motion_is_outside_the_model(model_file, tmp_path, capsys):
+    from eigenmotion.evaluation.protocol import synthetic_sequence
+
+    seq = synthetic_sequence(bundled("64_02"), every=4)  # a golf swing through the walk model
+    write_camera(tmp_path / "cam.json", seq.camera)
+    _write_coco(tmp_path / "kp.json", seq.camera.project(seq.truth))
+    args = ["track", str(model_file), "--keypoints", str(tmp_path / "kp.json"), "--camera", str(tmp_path / "cam.json"),
+            "-o", str(tmp_path / "out" / "golf"), "--fps", "30", "--overlay"]  # fmt: skip
+    assert main(args) == 0
+    summary = json.loads((tmp_path / "out" / "golf.json").read_text())
+    assert summary["outside_model_fraction"] > 0.5 and sum(summary["outside_model"]) > 0.5 * seq.n_frames
+    err = capsys.readouterr().err
+    assert "outside the walk model" in err and "frames " in err
+    assert (tmp_path / "out" / "golf_overlay.png").exists()
 
 
 def test_track_rejects_wrong_image_size(model_file, tmp_path, capsys):
@@ -128,6 +151,11 @@ def test_overlay_on_video_frames(tmp_path):
     img = plt.imread(written[0])
     assert img.shape[:2] == (48, 64)
     assert np.abs(img[..., :3] - 0.5).max() > 0.1  # the skeleton was drawn over the frame
+    # frames flagged outside the model are shaded red; the others are not
+    shaded = overlay_frames(cam, joints, None, skel.parents, frame_images(tmp_path), tmp_path / "flag",
+                            flagged=[True, False])  # fmt: skip
+    red = [plt.imread(p)[..., 0].mean() - plt.imread(p)[..., 2].mean() for p in shaded]
+    assert red[0] > 0.05 and abs(red[1]) < 0.02 and abs(red[2]) < 0.02
 
 
 def _gray_video(path, n, width, height, fps=30.0):

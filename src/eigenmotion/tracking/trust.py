@@ -61,7 +61,7 @@ class TrustThresholds:
 
 # Set by ``python benchmarks/outside_model.py --calibrate`` (leave-one-subject-out over the
 # training walks 02, 06, 07, 08 at 30 fps; see the script's notes).
-CALIBRATION = TrustThresholds(style=9.44, phase=1.8, residual=2.22, angles=2.53, restarts=8.82)
+CALIBRATION = TrustThresholds(style=9.44, phase=1.8, residual=2.54, angles=2.53, restarts=8.82)
 
 
 @dataclass
