@@ -1,20 +1,24 @@
 """Outside the model: calibrate the per-frame trust scores on training walks, measure the flags.
 
-    python benchmarks/outside_model.py --calibrate [--every 4]   # thresholds from training walks
-    python benchmarks/outside_model.py [--every 4] [--json OUT]  # flagged fractions on the targets
+    python benchmarks/outside_model.py --calibrate [--every 4] [--json OUT]   # thresholds, then the targets
+    python benchmarks/outside_model.py [--every 4] [--real DIR] [--json OUT]  # the targets with CALIBRATION
 
 Calibration (training data only): leave one training subject out — each of CMU 02, 06, 07,
-08 has its bundled walks tracked (synthetic protocol, ``evaluate_sequence``) through a walk
-model learned from the other three, so that the calibration sees walkers the model has not
-seen, as a user's walker would be. Each threshold is the ``QUANTILE`` of its score over those
-frames, taken per subject and then the largest over the subjects (no subject's walks may look
-outside), times ``MARGIN``. Subjects 35 and 10 are never used here. The printed thresholds are
-what :data:`eigenmotion.tracking.trust.CALIBRATION` holds.
+08 has all its bundled walks tracked (synthetic protocol, ``evaluate_sequence``, refined)
+through a walk model learned from the other three, so that the calibration sees walkers the
+model has not seen, as a user's walker would be. Each threshold is ``MARGIN`` x the
+``QUANTILE`` of its score over the frames of the walks the tracker got right (mean 3D error
+below ``TRACKED_MM``): a lost walk (two of the 26 at 30 fps) is what the flag is for, so it is
+reported, not calibrated on. Subjects 35 and 10 are never used here. The printed thresholds
+are what :data:`eigenmotion.tracking.trust.CALIBRATION` holds.
 
 Targets, through the walk model learned from all four training subjects: the held-out walks
 35_01 and 10_04 (few frames flagged), and motions no walk model describes (most frames
-flagged): the bundled golf swings (subject 64), the bundled runs (02_03, 09_*, 35_17) and
-subject 35's jogs from ``cmu35WalkJog.mat``.
+flagged): the bundled golf swings (subject 64), the bundled runs (02_03, 09_*, 35_17),
+subject 35's jogs from ``cmu35WalkJog.mat`` (30 fps already, tracked at that rate) and, with
+``--real DIR``, the Pose2Sim balancing capture (four real cameras, OpenPose BODY_25B
+detections mapped onto the canonical joints here, the calibration's Z-up world turned Y-up;
+each camera tracked alone at 60 fps with the model's mean skeleton).
 """
 
 from __future__ import annotations

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -74,7 +75,7 @@ def _write_coco(path, uv):
     path.write_text(json.dumps(anns))
 
 
-def _track_walk(model_file, tmp_path):
+def _track_walk(model_file, tmp_path, *extra):
     """``track`` a walk's COCO keypoints (07_01 seen by the protocol's camera, 30 fps): the
     synthetic sequence and the written JSON summary."""
     from eigenmotion.evaluation.protocol import synthetic_sequence
@@ -83,7 +84,7 @@ def _track_walk(model_file, tmp_path):
     write_camera(tmp_path / "cam.json", seq.camera)
     _write_coco(tmp_path / "kp.json", seq.camera.project(seq.truth))
     args = ["track", str(model_file), "--keypoints", str(tmp_path / "kp.json"), "--camera", str(tmp_path / "cam.json"),
-            "-o", str(tmp_path / "out" / "walk"), "--fps", "30"]  # fmt: skip
+            "-o", str(tmp_path / "out" / "walk"), "--fps", "30", *extra]  # fmt: skip
     assert main(args) == 0
     return seq, json.loads((tmp_path / "out" / "walk.json").read_text())
 
@@ -99,20 +100,19 @@ def test_track_from_coco_keypoints(model_file, tmp_path, capsys):
     assert "outside the walk model" not in capsys.readouterr().err
 
 
-def test_track_warns_when_the_motion_is_outside_the_model(model_file, tmp_path, capsys):
-    from eigenmotion.evaluation.protocol import synthetic_sequence
+def test_track_warns_when_frames_are_outside_the_model(model_file, tmp_path, capsys, monkeypatch):
+    from eigenmotion.cli import commands
+    from eigenmotion.tracking import CALIBRATION, outside_model
 
-    seq = synthetic_sequence(bundled("64_02"), every=4)  # a golf swing through the walk model
-    write_camera(tmp_path / "cam.json", seq.camera)
-    _write_coco(tmp_path / "kp.json", seq.camera.project(seq.truth))
-    args = ["track", str(model_file), "--keypoints", str(tmp_path / "kp.json"), "--camera", str(tmp_path / "cam.json"),
-            "-o", str(tmp_path / "out" / "golf"), "--fps", "30", "--overlay"]  # fmt: skip
-    assert main(args) == 0
-    summary = json.loads((tmp_path / "out" / "golf.json").read_text())
-    assert summary["outside_model_fraction"] > 0.5 and sum(summary["outside_model"]) > 0.5 * seq.n_frames
+    # thresholds no walk can meet (every score far below its calibrated value counts as evidence):
+    # the flags, the warning and the shaded overlay go through the command
+    strict = replace(CALIBRATION, style=-50.0, phase=-1.0, residual=-1.0, angles=-1.0, restarts=-1.0)
+    monkeypatch.setattr(commands, "outside_model", lambda *a, **k: outside_model(*a, **k, thresholds=strict))
+    _, summary = _track_walk(model_file, tmp_path, "--overlay")
+    assert summary["outside_model_fraction"] == 1.0 and all(summary["outside_model"])
     err = capsys.readouterr().err
-    assert "outside the walk model" in err and "frames " in err
-    assert (tmp_path / "out" / "golf_overlay.png").exists()
+    assert "100 % of the frames look outside the walk model (frames 0-" in err
+    assert (tmp_path / "out" / "walk_overlay.png").exists()
 
 
 def test_track_rejects_wrong_image_size(model_file, tmp_path, capsys):

@@ -200,7 +200,7 @@ def _evaluate(args) -> int:
         results.append(seq)
         print(f"{f.name}: {seq.frames} frames, 2D {seq.mean_2d_px:.2f} px, 3D {seq.mean_3d_mm:.1f} mm, "
               f"angle {seq.mean_angle_rad:.3f} rad, {seq.frames / seq.seconds:.0f} frames/s, "
-              f"outside the model {100 * seq.outside_model_fraction:.0f} %"
+              f"outside the model {100 * (seq.outside_model_fraction or 0.0):.0f} %"
               + (f", re-initialised at frames {seq.reinitialised[:10]}" if seq.reinitialised else ""))  # fmt: skip
         if args.output:
             out = Path(args.output)
@@ -208,7 +208,8 @@ def _evaluate(args) -> int:
             np.savez(out / f"{f.name.split('.')[0]}.npz", **seq.arrays)
     summary = aggregate(results)
     print(f"mean over {summary['frames']} frames: 2D {summary['mean_2d_px']:.2f} px, 3D {summary['mean_3d_mm']:.1f} mm, "
-          f"angle {summary['mean_angle_rad']:.3f} rad, {summary['fps']:.0f} frames/s")  # fmt: skip
+          f"angle {summary['mean_angle_rad']:.3f} rad, {summary['fps']:.0f} frames/s, "
+          f"outside the model {100 * (summary['outside_model_fraction'] or 0.0):.0f} %")  # fmt: skip
     if args.json:
         Path(args.json).write_text(json.dumps(summary, indent=2))
     return 0

@@ -81,7 +81,7 @@ class SequenceResult:
     mean_angle_rad: float
     seconds: float
     reinitialised: list[int] = field(default_factory=list)
-    outside_model_fraction: float = 0.0  # frames the model does not describe (tracking.trust)
+    outside_model_fraction: float | None = None  # frames the model does not describe (tracking.trust); None: not judged
     arrays: dict = field(default_factory=dict, repr=False)
 
     def summary(self) -> dict:
@@ -172,7 +172,7 @@ def score(
         arrays.update({f"trust_{k}": v for k, v in outside.scores.items()})
     return SequenceResult(
         seq.path, seq.n_frames, seq.fps, float(e2d.mean()), float(e3d.mean()), float(eang.mean()), seconds,
-        result.reinitialised, outside.outside_model_fraction if outside is not None else 0.0, arrays,
+        result.reinitialised, outside.outside_model_fraction if outside is not None else None, arrays,
     )  # fmt: skip
 
 
@@ -252,10 +252,12 @@ def aggregate(results: list[SequenceResult]) -> dict:
         return float(np.sum([getattr(r, key) * n for r, n in zip(results, frames, strict=True)]) / frames.sum())
 
     total_s = float(sum(r.seconds for r in results))
+    judged = all(r.outside_model_fraction is not None for r in results)
     return {
         "mean_2d_px": wmean("mean_2d_px"),
         "mean_3d_mm": wmean("mean_3d_mm"),
         "mean_angle_rad": wmean("mean_angle_rad"),
+        "outside_model_fraction": wmean("outside_model_fraction") if judged else None,
         "frames": int(frames.sum()),
         "fps": float(frames.sum() / total_s) if total_s > 0 else 0.0,
         "sequences": [r.summary() for r in results],

@@ -243,12 +243,16 @@ def overlay_strip(camera, joints3d, keypoints, parents, path: Path, frames: int 
         ax.set_title(f"frame {t}" + (" (outside model)" if _flag(flagged, t) else ""), fontsize=8,
                      color=OUTSIDE_COLOUR if _flag(flagged, t) else "black")  # fmt: skip
     if flagged is not None and np.any(flagged):
-        band = fig.add_axes((0.02, 0.01, 0.96, 0.04))
+        fig.tight_layout(rect=(0, 0.13, 1, 1))  # room for the band, which tight_layout cannot place
+        band = fig.add_axes((0.02, 0.07, 0.96, 0.035))
         band.imshow(np.asarray(flagged, float)[None], aspect="auto", cmap="Reds", vmin=0.0, vmax=1.6,
                     extent=(0, len(flagged), 0, 1))  # fmt: skip
         band.set_yticks([])
         band.tick_params(labelsize=6, pad=1)
         band.set_title(f"outside the model: {100 * float(np.mean(flagged)):.0f} % of the frames", fontsize=7, pad=1)
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        return path
     return _save(plt, fig, path, dpi=100)
 
 
