@@ -102,7 +102,7 @@ def calibrate(every: int, out: dict) -> TrustThresholds:
     return thr
 
 
-def targets(every: int, thresholds: TrustThresholds | None, out: dict) -> None:
+def targets(every: int, thresholds: TrustThresholds | None, out: dict, only: str | None = None) -> None:
     model = walk_model(set(TRAINING_SUBJECTS))
     groups: dict[str, list] = {
         "held-out walks": [("", data.trial(n).path) for n in HELD_OUT],
@@ -112,6 +112,12 @@ def targets(every: int, thresholds: TrustThresholds | None, out: dict) -> None:
     # the file's motions are at 30 fps already: tracked at their own rate
     jogs = [m for label, m in data.subject35_walks_and_jogs() if label == "run"]
     groups["subject 35 jogs"] = [("mat", replace(m, source=f"35_jog{k + 1}")) for k, m in enumerate(jogs)]
+    if only:  # "group" or "group:N" (its first N sequences), comma-separated
+        picked = {}
+        for spec in only.split(","):
+            name, _, count = spec.partition(":")
+            picked[name] = groups[name][: int(count)] if count else groups[name]
+        groups = picked
     out["targets"] = {}
     for group, items in groups.items():
         rows = []
@@ -193,7 +199,7 @@ def real_capture(root: Path, out: dict, model) -> None:
                      "restarts": len(result.reinitialised), "upright_fraction": upright, "toe_height_m": floor})  # fmt: skip
         print(f"  real balancing   {cam.name:12s} {n:4d} frames at 60 fps: outside {100 * flags.outside_model_fraction:5.1f} %"
               f" ({len(result.reinitialised)} restarts, head above pelvis in {100 * upright:.0f} % of frames, "
-              f"{time.perf_counter() - started:.0f} s; " + " ".join(f"{k} {100 * v:.0f}%" for k, v in flags.reasons().items())
+              f"lower toe at y = {floor:.2f} m, {time.perf_counter() - started:.0f} s; " + " ".join(f"{k} {100 * v:.0f}%" for k, v in flags.reasons().items())
               + ")", flush=True)  # fmt: skip
     total = sum(r["frames"] for r in rows)
     frac = sum(r["outside_model_fraction"] * r["frames"] for r in rows) / max(total, 1)
@@ -207,6 +213,7 @@ def main() -> None:
     ap.add_argument("--calibrate", action="store_true", help="set the thresholds from the training walks first")
     ap.add_argument("--real", help="the Pose2Sim balancing capture's folder (real data; BODY_25B detections)")
     ap.add_argument("--real-only", action="store_true", help="only the real capture")
+    ap.add_argument("--only", help='target groups, e.g. "held-out walks,golf:2" (default: all)')
     ap.add_argument("--json")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
@@ -214,7 +221,7 @@ def main() -> None:
     out: dict = {"every": args.every}
     thresholds = calibrate(args.every, out) if args.calibrate else None
     if not args.real_only:
-        targets(args.every, thresholds, out)
+        targets(args.every, thresholds, out, args.only)
     if args.real:
         out.setdefault("targets", {})
         real_capture(Path(args.real), out, walk_model(set(TRAINING_SUBJECTS)))

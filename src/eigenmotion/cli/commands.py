@@ -290,7 +290,8 @@ def _track(args) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     write_bvh(result.motion(), out.with_suffix(".bvh"))
     np.savez(out.with_suffix(".npz"), alpha=result.alpha, mu=result.mu, g=result.g, joints3d=result.joints3d,
-             joint_names=np.array(result.skeleton.names), cost=result.cost, reinitialised=np.array(result.reinitialised))  # fmt: skip
+             joint_names=np.array(result.skeleton.names), cost=result.cost, reinitialised=np.array(result.reinitialised),
+             outside_model=outside.outside_model)  # fmt: skip
     summary = {
         "frames": len(result.mu), "fps": fps, "layout": kp.layout, "missing_frames": kp.missing_frames,
         "reinitialised_frames": result.reinitialised, "mean_cost_px2": float(result.cost.mean()),
