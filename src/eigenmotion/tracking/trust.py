@@ -62,8 +62,8 @@ class TrustThresholds:
 # Printed by ``python benchmarks/outside_model.py --calibrate --every 4``: each training subject's
 # bundled walks (02, 06, 07, 08) tracked at 30 fps through a walk model of the other three; per
 # score, 1.25 x the 99th percentile over the frames of the walks tracked within 50 mm (24 of 26).
-# Held-out subjects (35, 10) were not used. Scores are in the model's own units (prior sds,
-# cadences, noise levels), so the same thresholds serve other models.
+# Held-out subjects (35, 10) were not used. The scores are in each model's own units (prior
+# sds, cadences, noise levels); other models use these thresholds too, uncalibrated for them.
 CALIBRATION = TrustThresholds(style=9.44, phase=1.8, residual=2.54, angles=2.53, restarts=8.82)
 
 
