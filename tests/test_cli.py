@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -54,9 +55,11 @@ def test_evaluate_json_and_npz(model_file, tmp_path):
         assert key in res
     assert "fps" not in res and res["sequences"][0]["fps"] == 30.0  # the frame rate, per sequence
     assert res["frames"] == 79 and res["mean_3d_mm"] < 200
+    assert 0.0 <= res["sequences"][0]["outside_model_fraction"] <= 1.0
     z = np.load(tmp_path / "npz" / "07_01.npz")
     assert z["joints3d"].shape == z["joints3d_true"].shape == (79, 19, 3)
     assert "lfemur" in list(z["joint_names"])
+    assert z["outside_model"].shape == (79,) and z["outside_model"].dtype == bool
 
 
 def _write_coco(path, uv):
@@ -73,7 +76,7 @@ def _write_coco(path, uv):
     path.write_text(json.dumps(anns))
 
 
-def _track_walk(model_file, tmp_path):
+def _track_walk(model_file, tmp_path, *extra):
     """``track`` a walk's COCO keypoints (07_01 seen by the protocol's camera, 30 fps): the
     synthetic sequence and the written JSON summary."""
     from eigenmotion.evaluation.protocol import synthetic_sequence
@@ -82,15 +85,35 @@ def _track_walk(model_file, tmp_path):
     write_camera(tmp_path / "cam.json", seq.camera)
     _write_coco(tmp_path / "kp.json", seq.camera.project(seq.truth))
     args = ["track", str(model_file), "--keypoints", str(tmp_path / "kp.json"), "--camera", str(tmp_path / "cam.json"),
-            "-o", str(tmp_path / "out" / "walk"), "--fps", "30"]  # fmt: skip
+            "-o", str(tmp_path / "out" / "walk"), "--fps", "30", *extra]  # fmt: skip
     assert main(args) == 0
     return seq, json.loads((tmp_path / "out" / "walk.json").read_text())
 
 
-def test_track_from_coco_keypoints(model_file, tmp_path):
+def test_track_from_coco_keypoints(model_file, tmp_path, capsys):
     seq, summary = _track_walk(model_file, tmp_path)
     assert summary["frames"] == seq.n_frames and summary["layout"] == "coco17"
     assert len(load_motion(tmp_path / "out" / "walk.bvh")) == seq.n_frames
+    # a walk through a walk model: per-frame flags, few of them set, and no warning
+    flags = summary["outside_model"]
+    assert len(flags) == seq.n_frames and all(isinstance(f, bool) for f in flags)
+    assert summary["outside_model_fraction"] == pytest.approx(np.mean(flags)) and np.mean(flags) <= 0.05
+    assert "outside the walk model" not in capsys.readouterr().err
+
+
+def test_track_warns_when_frames_are_outside_the_model(model_file, tmp_path, capsys, monkeypatch):
+    from eigenmotion.cli import commands
+    from eigenmotion.tracking import CALIBRATION, outside_model
+
+    # thresholds no walk can meet (every score far below its calibrated value counts as evidence):
+    # the flags, the warning and the shaded overlay go through the command
+    strict = replace(CALIBRATION, style=-50.0, phase=-1.0, residual=-1.0, angles=-1.0, restarts=-1.0)
+    monkeypatch.setattr(commands, "outside_model", lambda *a, **k: outside_model(*a, **k, thresholds=strict))
+    _, summary = _track_walk(model_file, tmp_path, "--overlay")
+    assert summary["outside_model_fraction"] == 1.0 and all(summary["outside_model"])
+    err = capsys.readouterr().err
+    assert "100 % of the frames look outside the walk model (frames 0-" in err
+    assert (tmp_path / "out" / "walk_overlay.png").exists()
 
 
 def test_track_rejects_wrong_image_size(model_file, tmp_path, capsys):
@@ -129,6 +152,11 @@ def test_overlay_on_video_frames(tmp_path):
     img = plt.imread(written[0])
     assert img.shape[:2] == (48, 64)
     assert np.abs(img[..., :3] - 0.5).max() > 0.1  # the skeleton was drawn over the frame
+    # frames flagged outside the model are shaded red; the others are not
+    shaded = overlay_frames(cam, joints, None, skel.parents, frame_images(tmp_path), tmp_path / "flag",
+                            flagged=[True, False])  # fmt: skip
+    red = [plt.imread(p)[..., 0].mean() - plt.imread(p)[..., 2].mean() for p in shaded]
+    assert red[0] > 0.05 and abs(red[1]) < 0.02 and abs(red[2]) < 0.02
 
 
 def _gray_video(path, n, width, height, fps=30.0):

@@ -18,12 +18,14 @@ from ..evaluation import aggregate, evaluate_sequence
 from ..io import find_motion_files, load_motion, read_camera, write_bvh
 from ..models import MotionModel, learn
 from ..recognition import StyleClassifier, segment_labels
-from ..tracking import RefineOptions, TrackerOptions
+from ..tracking import RefineOptions, TrackerOptions, outside_model
 from . import checks
 from .checks import UsageError
 from .detect import keypoints_for_track, register_detect
 from .outputs import Outputs, describe
 from .progress import bar as _progress
+
+OUTSIDE_WARNING = 0.2  # track warns when more than this fraction of the frames is outside the model
 
 
 def motion_summary(path: Path) -> dict:
@@ -246,14 +248,16 @@ def _evaluate(args) -> int:
             results.append(seq)
             print(f"{f.name}: {seq.frames} frames, 2D {seq.mean_2d_px:.2f} px, 3D {seq.mean_3d_mm:.1f} mm "
                   f"(MPJPE {seq.mpjpe_mm:.1f}, PA-MPJPE {seq.pa_mpjpe_mm:.1f}), "
-                  f"angle {seq.mean_angle_rad:.3f} rad, {seq.frames / seq.seconds:.0f} frames/s"
+                  f"angle {seq.mean_angle_rad:.3f} rad, {seq.frames / seq.seconds:.0f} frames/s, "
+                  f"outside the model {100 * (seq.outside_model_fraction or 0.0):.0f} %"
                   + (f", re-initialised at frames {seq.reinitialised[:10]}" if seq.reinitialised else ""))  # fmt: skip
             if npz_dir is not None:
                 np.savez(npz_dir / f"{f.name.split('.')[0]}.npz", **seq.arrays)
         summary = aggregate(results)
         print(f"mean over {summary['frames']} frames: 2D {summary['mean_2d_px']:.2f} px, 3D {summary['mean_3d_mm']:.1f} mm "
               f"(MPJPE {summary['mpjpe_mm']:.1f}, PA-MPJPE {summary['pa_mpjpe_mm']:.1f}), "
-              f"angle {summary['mean_angle_rad']:.3f} rad, {summary['tracking_fps']:.0f} frames/s")  # fmt: skip
+              f"angle {summary['mean_angle_rad']:.3f} rad, {summary['tracking_fps']:.0f} frames/s, "
+              f"outside the model {100 * (summary['outside_model_fraction'] or 0.0):.0f} %")  # fmt: skip
         print(f"inputs: skeleton {args.skeleton}, camera {args.camera}"
               + (f" (focal x {args.focal_scale:g})" if args.focal_scale != 1.0 else ""))  # fmt: skip
         if json_out is not None:
@@ -357,7 +361,7 @@ def check_upright(result, camera: Camera, where: str) -> None:
 def _track(args) -> int:
     from ..io.keypoints import read_keypoints
     from ..shape import BodyPrior, stature
-    from ..tracking import BodyFit, JointProjectionTerm
+    from ..tracking import BodyFit, JointProjectionTerm, Tracker
     from ..tracking.pipeline import track_observations
 
     if args.frames and args.video:
@@ -443,10 +447,13 @@ def _track(args) -> int:
             notes.append("neither --height nor --camera-height given and the camera's pose unknown: the result is "
                          "up to scale (the body at the mean height of the bundled people)")  # fmt: skip
         term = terms(cam)[0]
+        outside = outside_model(Tracker(model, result.skeleton, _tracker_options(args)), [term], result,
+                                refinement=refinement)  # fmt: skip
         write_bvh(result.motion(), bvh_out)
         np.savez(npz_out, alpha=result.alpha, mu=result.mu, g=result.g, joints3d=result.joints3d,
                  joint_names=np.array(result.skeleton.names), cost=result.cost,
-                 reinitialised=np.array(result.reinitialised), offsets=result.skeleton.offsets)  # fmt: skip
+                 reinitialised=np.array(result.reinitialised), offsets=result.skeleton.offsets,
+                 outside_model=outside.outside_model)  # fmt: skip
         summary = {
             "frames": len(result.mu), "fps": fps, "layout": kp.layout, "missing_frames": kp.missing_frames,
             "reinitialised_frames": result.reinitialised, "mean_cost_px2": float(result.cost.mean()),
@@ -457,9 +464,14 @@ def _track(args) -> int:
             "notes": notes,
             "alpha": result.alpha.tolist(), "mu": result.mu.tolist(), "g": result.g.tolist(),
             "joints3d": result.joints3d.round(5).tolist(), "cost": result.cost.tolist(),
+            "outside_model": outside.outside_model.tolist(), "outside_model_fraction": outside.outside_model_fraction,
         }  # fmt: skip
         for note in notes:
             print(f"note: {note}", file=sys.stderr)
+        if outside.outside_model_fraction > OUTSIDE_WARNING:
+            print(f"warning: {100 * outside.outside_model_fraction:.0f} % of the frames look outside the "
+                  f"{model.activity} model ({_flagged_spans(outside.outside_model)}); do not trust the result there",
+                  file=sys.stderr)  # fmt: skip
         if "+" in model.activity:  # a multi-activity model: which activity, frame by frame
             segments = segment_labels(StyleClassifier.from_model(model, by="activity"), result.alpha, fps)
             summary["activity_segments"] = [{"activity": g.label, "start": g.start, "end": g.end} for g in segments]
@@ -470,18 +482,27 @@ def _track(args) -> int:
 
             if video_out is not None:
                 _, kept = overlay_video(cam, result.joints3d, term.keypoints, result.skeleton.parents,
-                                        Path(args.video), video_out, fps, progress=_progress("writing video"))  # fmt: skip
+                                        Path(args.video), video_out, fps, progress=_progress("writing video"),
+                                        flagged=outside.outside_model)  # fmt: skip
                 images = kept
             assert strip_out is not None
-            overlay_strip(cam, result.joints3d, term.keypoints, result.skeleton.parents, strip_out, images=images)
+            overlay_strip(cam, result.joints3d, term.keypoints, result.skeleton.parents, strip_out, images=images,
+                          flagged=outside.outside_model)  # fmt: skip
             if frames_out is not None:
                 overlay_frames(cam, result.joints3d, term.keypoints, result.skeleton.parents, images, frames_out,
-                               progress=_progress("drawing frames"))  # fmt: skip
+                               progress=_progress("drawing frames"), flagged=outside.outside_model)  # fmt: skip
         written = out.commit()
     print(f"tracked {len(result.mu)} frames; mean cost {result.cost.mean():.2f} px^2 per frame"
           + (f"; windows re-initialised at frames {result.reinitialised[:10]}" if result.reinitialised else ""))  # fmt: skip
     print("\n".join(describe(written)))
     return 0
+
+
+def _flagged_spans(flags, limit: int = 5) -> str:
+    """``frames 3-20, 41-60`` for the runs of True in ``flags``."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], np.asarray(flags, int), [0]])))
+    spans = [f"{a}-{b - 1}" for a, b in zip(edges[::2], edges[1::2], strict=True)]
+    return "frames " + ", ".join(spans[:limit]) + (", ..." if len(spans) > limit else "")
 
 
 def register_track(sub) -> None:

@@ -40,6 +40,7 @@ from ..skeleton import Skeleton
 from ..tracking import JointProjectionTerm, Tracker, TrackerOptions, TrackResult
 from ..tracking.pipeline import track_observations
 from ..tracking.refine import BodyFit, RefineOptions, fit_global, refine
+from ..tracking.trust import OutsideModel, outside_model
 
 REFINEMENT = RefineOptions()  # evaluate's default: the whole-sequence refinement after the window
 PAPER9 = ("l_ankle", "r_ankle", "l_knee", "r_knee", "chest", "head", "l_shoulder", "l_elbow", "l_wrist")
@@ -105,6 +106,7 @@ class SequenceResult:
     mean_angle_rad: float
     seconds: float
     reinitialised: list[int] = field(default_factory=list)
+    outside_model_fraction: float | None = None  # frames the model does not describe (tracking.trust); None: not judged
     arrays: dict = field(default_factory=dict, repr=False)
     mpjpe_mm: float = float("nan")
     pa_mpjpe_mm: float = float("nan")
@@ -113,7 +115,7 @@ class SequenceResult:
     def summary(self) -> dict:
         return {k: getattr(self, k) for k in ("path", "frames", "fps", "mean_2d_px", "mean_3d_mm", "mpjpe_mm",
                                                "pa_mpjpe_mm", "mean_angle_rad", "seconds", "reinitialised",
-                                               "inputs")}  # fmt: skip
+                                               "outside_model_fraction", "inputs")}  # fmt: skip
 
 
 def procrustes_aligned(pred: NDArray, truth: NDArray) -> NDArray:
@@ -181,11 +183,13 @@ class SyntheticSequence:
 
 
 def synthetic_sequence(
-    path: str | Path, joints: str = "all", noise_px: float = 0.0, drop: float = 0.0, seed: int = 0,
+    path: str | Path | Motion, joints: str = "all", noise_px: float = 0.0, drop: float = 0.0, seed: int = 0,
     view: str = "side", every: int = 1, elevation: float = 0.0,
 ) -> SyntheticSequence:  # fmt: skip
-    """Project a mocap file through the protocol's virtual camera, with optional noise and drops."""
-    motion = load_motion(path).without_leading_rest_frame()[::every]
+    """Project a mocap file (or a loaded Motion) through the protocol's virtual camera, with
+    optional noise and drops."""
+    motion = (path if isinstance(path, Motion) else load_motion(path)).without_leading_rest_frame()[::every]
+    path = (motion.source or "motion") if isinstance(path, Motion) else path
     fam, truth = source_points(motion)
     truth_canon = retarget(motion, exact=True).motion  # the subject's own body, as exact as it gets
     cam = virtual_camera(truth, view, elevation=elevation)
@@ -204,10 +208,11 @@ def synthetic_sequence(
 
 def score(
     seq: SyntheticSequence, result: TrackResult, seconds: float, camera: Camera | None = None,
-    inputs: dict | None = None,
+    inputs: dict | None = None, outside: OutsideModel | None = None,
 ) -> SequenceResult:  # fmt: skip
     """The protocol's errors of a tracked sequence; ``camera`` is the one the result is
-    expressed with (default: the protocol's), compared in the cameras' own coordinates."""
+    expressed with (default: the protocol's), compared in the cameras' own coordinates; and,
+    given, which frames are outside the model."""
     cam, truth, truth_canon = seq.camera, seq.truth, seq.truth_canonical
     used = cam if camera is None else camera
     skel = result.skeleton
@@ -216,19 +221,22 @@ def score(
     g_true = np.concatenate([truth_canon.root_position, truth_canon.root_rotation], axis=1)
     eang = joint_angle_error(skel, g_true, truth_canon.angles, result.g, result.angles)
     names = [FAMILY_MAPS[seq.family][c] for c in CANONICAL_JOINTS]
+    arrays = {"joint_names": np.array(names), "joints3d": result.joints3d, "joints3d_true": truth,
+              "alpha": result.alpha, "mu": result.mu, "g": result.g, "camera": np.array(json.dumps(used.to_dict())),
+              "camera_true": np.array(json.dumps(cam.to_dict()))}  # fmt: skip
+    if outside is not None:
+        arrays["outside_model"] = outside.outside_model
+        arrays.update({f"trust_{k}": v for k, v in outside.scores.items()})
     return SequenceResult(
         seq.path, seq.n_frames, seq.fps, float(e2d.mean()), float(e_abs.mean() * 1000), float(eang.mean()), seconds,
-        result.reinitialised,
-        {"joint_names": np.array(names), "joints3d": result.joints3d, "joints3d_true": truth,
-         "alpha": result.alpha, "mu": result.mu, "g": result.g, "camera": np.array(json.dumps(used.to_dict())),
-         "camera_true": np.array(json.dumps(cam.to_dict()))},
+        result.reinitialised, outside.outside_model_fraction if outside is not None else None, arrays,
         float(e_rel.mean() * 1000), float(e_pa.mean() * 1000), dict(inputs or {}),
     )  # fmt: skip
 
 
 def evaluate_sequence(
     model: MotionModel,
-    path: str | Path,
+    path: str | Path | Motion,
     options: TrackerOptions | None = None,
     joints: str = "all",
     noise_px: float = 0.0,
@@ -281,7 +289,9 @@ def evaluate_sequence(
             result = refine(
                 tracker, [seq.term()], result, refinement, progress=progress("refining") if progress else None
             )
-        return score(seq, result, time.perf_counter() - started, inputs=inputs), result
+        seconds = time.perf_counter() - started
+        judged = outside_model(tracker, [seq.term()], result, refinement=refinement)
+        return score(seq, result, seconds, inputs=inputs, outside=judged), result
     if global_style:
         raise ValueError("the global one-style fit runs with the own or model skeleton and the full camera")
     given = seq.camera
@@ -294,7 +304,9 @@ def evaluate_sequence(
     if skeleton == "estimated":
         from ..models.learn import subject_of
 
-        prior = body_prior or BodyPrior.bundled(exclude_subjects={subject_of(Path(path))})
+        prior = body_prior or BodyPrior.bundled(
+            exclude_subjects={subject_of(path if isinstance(path, Motion) else Path(path))}
+        )
         body = BodyFit(prior, stature(own))
     else:
         skel_given = own if skeleton == "own" else scaled_skeleton(model, seq, opts)
@@ -304,7 +316,10 @@ def evaluate_sequence(
         progress=progress,
     )  # fmt: skip
     inputs["notes"] = out.notes
-    return score(seq, out.result, time.perf_counter() - started, out.camera, inputs), out.result
+    seconds = time.perf_counter() - started
+    terms = [JointProjectionTerm(out.camera, seq.keypoints, seq.joints)]
+    judged = outside_model(Tracker(model, out.result.skeleton, opts), terms, out.result, refinement=refinement)
+    return score(seq, out.result, seconds, out.camera, inputs, judged), out.result
 
 
 def scale_skeleton(base: Skeleton, scale: float) -> Skeleton:
@@ -344,12 +359,14 @@ def aggregate(results: list[SequenceResult]) -> dict:
         return float(np.sum([getattr(r, key) * n for r, n in zip(results, frames, strict=True)]) / frames.sum())
 
     total_s = float(sum(r.seconds for r in results))
+    judged = all(r.outside_model_fraction is not None for r in results)
     return {
         "mean_2d_px": wmean("mean_2d_px"),
         "mean_3d_mm": wmean("mean_3d_mm"),
         "mpjpe_mm": wmean("mpjpe_mm"),
         "pa_mpjpe_mm": wmean("pa_mpjpe_mm"),
         "mean_angle_rad": wmean("mean_angle_rad"),
+        "outside_model_fraction": wmean("outside_model_fraction") if judged else None,
         "frames": int(frames.sum()),
         "tracking_fps": float(frames.sum() / total_s) if total_s > 0 else 0.0,  # frames tracked per second
         "sequences": [r.summary() for r in results],
