@@ -258,8 +258,9 @@ def scripted_mediapipe(monkeypatch):
     return holder
 
 
-def test_cli_detect_writes_the_file_and_prints_the_rate(tmp_path, capsys, scripted_mediapipe):
+def test_cli_detect_writes_the_file_and_prints_the_rate(tmp_path, capsys, scripted_mediapipe, monkeypatch):
     pytest.importorskip("av")
+    monkeypatch.setenv("EIGENMOTION_PROGRESS", "1")  # bars on a captured stderr
     _video(tmp_path / "clip.mp4", 12)
     scripted_mediapipe.script = _script()
     assert main(["detect", str(tmp_path / "clip.mp4"), "-o", str(tmp_path / "kp.json")]) == 0
@@ -295,9 +296,10 @@ def walk_model(tmp_path_factory):
     return out
 
 
-def test_cli_track_video_detects_first(walk_model, tmp_path, capsys, scripted_mediapipe):
+def test_cli_track_video_detects_first(walk_model, tmp_path, capsys, scripted_mediapipe, monkeypatch):
     """``track MODEL --video FILE`` without keypoints: detection, tracking and the overlay video."""
     pytest.importorskip("av")
+    monkeypatch.setenv("EIGENMOTION_PROGRESS", "1")  # bars on a captured stderr
     from eigenmotion.evaluation.protocol import synthetic_sequence
     from eigenmotion.io import write_camera
     from eigenmotion.io.video import read_video_frames, write_video

@@ -172,7 +172,8 @@ def read_keypoints(
         if layout is None:
             raise
         guessed = None
-    if layout is not None and guessed is not None and guessed != layout:
+    same_family = {guessed, layout} <= set(OPENPOSE_LAYOUTS)  # BODY_25 and BODY_25B files look alike
+    if layout is not None and guessed is not None and guessed != layout and not same_family:
         raise MotionFileError(f"these are {guessed} keypoints, not {layout}: give --layout {guessed} "
                               "(or leave --layout out to detect it)", p)  # fmt: skip
     layout = layout or guessed
