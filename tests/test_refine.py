@@ -55,7 +55,12 @@ def test_sequence_energy_jacobian_matches_finite_differences(options, contact):
     term = JointProjectionTerm(cam, kp, np.arange(19))
     tracker = Tracker(model, options=TrackerOptions(components=None))
     start = tracker.track([term], 8, 30.0, mu0=mu, g0=g)
-    energy = sequence_energy(tracker, [term], start, options)
+    assert_energy_jacobian(sequence_energy(tracker, [term], start, options))
+
+
+def assert_energy_jacobian(energy) -> np.ndarray:
+    """The energy's analytic Jacobian (as a dense array) equals central finite differences near
+    its start; returns the numerical one."""
     s = energy.s0 + np.random.default_rng(3).normal(size=len(energy.s0)) * 0.01
     _, jac = energy.fun(s, True)
     assert jac is not None
@@ -66,6 +71,7 @@ def test_sequence_energy_jacobian_matches_finite_differences(options, contact):
         d[k] = 1e-6
         num[:, k] = (energy.fun(s + d, False)[0] - energy.fun(s - d, False)[0]) / 2e-6
     np.testing.assert_allclose(jac, num, atol=1e-4 * np.abs(jac).max())
+    return num
 
 
 def test_noise_scales_estimate_the_observation_noise():

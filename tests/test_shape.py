@@ -13,7 +13,7 @@ from eigenmotion.shape import BodyPrior, check_height, stature, stature_gradient
 from eigenmotion.tracking import BodyFit, JointProjectionTerm, RefineOptions, Tracker, TrackerOptions
 from eigenmotion.tracking.banded import FrameBlockJacobian, FrameLayout
 from eigenmotion.tracking.refine import sequence_energy
-from tests.test_refine import _walk
+from tests.test_refine import _walk, assert_energy_jacobian
 
 
 def _prior(seed=0, n=6) -> BodyPrior:
@@ -124,16 +124,7 @@ def test_sequence_energy_with_the_body_matches_finite_differences(contact):
     energy = sequence_energy(tracker, [term], start, RefineOptions(), body=BodyFit(prior, 1.75))
     n_shape = 3 * 18
     assert len(energy.s0) == 8 * (3 + 1 + 6 + model.skeleton.n_dofs) + n_shape
-    s = energy.s0 + np.random.default_rng(3).normal(size=len(energy.s0)) * 0.01
-    _, jac = energy.fun(s, True)
-    assert jac is not None
-    dense = jac.toarray()
-    num = np.zeros_like(dense)
-    for k in range(len(s)):
-        d = np.zeros(len(s))
-        d[k] = 1e-6
-        num[:, k] = (energy.fun(s + d, False)[0] - energy.fun(s - d, False)[0]) / 2e-6
-    np.testing.assert_allclose(dense, num, atol=1e-4 * np.abs(dense).max())
+    num = assert_energy_jacobian(energy)
     assert np.abs(num[:, -n_shape:]).max() > 0  # the offsets do move the residuals
 
 
