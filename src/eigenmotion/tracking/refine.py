@@ -108,13 +108,17 @@ class BodyFit:
     symmetric: ``sd_symmetry`` (m) is the spread of a left offset about its right partner's
     mirror image, ``sd_midline`` of the sideways offsets of the spine, neck and head (real
     bodies: 2-7 mm and about 10 mm in the bundled subjects). A side view sees little of the
-    body's width; the two keep the far side's bones as long as the near side's."""
+    body's width; the two keep the far side's bones as long as the near side's. The body's
+    priors weigh as much against a second of observations at any frame rate: at ``fps`` they
+    are counted ``fps / prior_rate`` times (observations of consecutive frames are not
+    independent evidence about the body; None: counted once)."""
 
     prior: BodyPrior
     height: float | None = None
     sd_height: float = 0.001
     sd_symmetry: float | None = 0.006
     sd_midline: float | None = 0.01
+    prior_rate: float | None = 30.0
 
     @property
     def stature(self) -> float:
@@ -235,7 +239,8 @@ def sequence_energy(
     if body is not None:
         # proportions offsets / height ~ N(prior); near symmetry; the stature is a residual
         h = body.stature
-        whiten = body.prior.whitening()
+        bw = np.sqrt(fps / body.prior_rate) if body.prior_rate else 1.0
+        whiten = body.prior.whitening() * bw
         cols_s = o_s + np.arange(n_shape)
         add((np.repeat(np.arange(n_shape), n_shape), np.tile(cols_s, n_shape), (whiten / h).reshape(-1), n_shape),
             whiten @ body.prior.mean[1:].reshape(-1), per_frame=False)  # fmt: skip
@@ -248,11 +253,11 @@ def sequence_energy(
             sign = np.tile([1.0, -1.0, -1.0], len(pairs))
             rows_ = np.arange(len(left))
             add((np.concatenate([rows_, rows_]), o_s + np.concatenate([left, right]),
-                 np.concatenate([np.ones(len(left)), sign]) / body.sd_symmetry, len(left)), per_frame=False)  # fmt: skip
+                 bw * np.concatenate([np.ones(len(left)), sign]) / body.sd_symmetry, len(left)), per_frame=False)  # fmt: skip
         if body.sd_midline is not None:
             mid = [j for j, nm in enumerate(names) if j > 0 and nm[:2] not in ("l_", "r_")]
             add((np.arange(len(mid)), o_s + np.array([3 * (j - 1) for j in mid]),
-                 np.full(len(mid), 1.0 / body.sd_midline), len(mid)), per_frame=False)  # fmt: skip
+                 np.full(len(mid), bw / body.sd_midline), len(mid)), per_frame=False)  # fmt: skip
     if anchor > 0:
         held = np.concatenate(
             [np.arange(0 if o.global_style else m * anchor), o_mu + np.arange(anchor), o_g + np.arange(6 * anchor)]
