@@ -339,28 +339,10 @@ def _camera_for(args, image_size: tuple[int, int] | None) -> tuple[Camera, list[
     return Camera(k, np.eye(3), np.zeros(3), w, h, posed=False), [note]
 
 
-def check_upright(result, camera: Camera, where: str) -> None:
-    """A clear error when the tracked person stands upside down or behind the camera (a
-    camera pose that does not fit the world the tracker expects: y up, floor at y = 0)."""
-    from ..retarget import CANONICAL_JOINTS
-
-    j = {n: i for i, n in enumerate(CANONICAL_JOINTS)}
-    axis = result.joints3d[:, j["neck"]] - 0.5 * (result.joints3d[:, j["l_ankle"]] + result.joints3d[:, j["r_ankle"]])
-    up = float(np.median(axis[:, 1] / np.maximum(np.linalg.norm(axis, axis=1), 1e-9)))
-    depth = float(np.median(camera.to_camera(result.joints3d[:, 0])[:, 2]))
-    if depth <= 0:
-        raise MotionFileError("the camera's pose puts the person behind the camera; check R and t "
-                              "(x_cam = R x_world + t), or give the intrinsics only", where)  # fmt: skip
-    if up < 0.5:
-        tilt = np.degrees(np.arccos(np.clip(up, -1, 1)))
-        raise MotionFileError(f"with this camera pose the person is not upright (body axis {tilt:.0f} deg from the "
-                              "world's +y); the tracker's world is y up with the floor at y = 0: check R, or give "
-                              "the intrinsics only (the pose is then estimated)", where)  # fmt: skip
-
-
 def _track(args) -> int:
     from ..io.keypoints import read_keypoints
-    from ..shape import BodyPrior, stature
+    from ..shape import BodyPrior, at_stature
+    from ..shape.ground import pose_problem
     from ..tracking import BodyFit, JointProjectionTerm, Tracker
     from ..tracking.pipeline import track_observations
 
@@ -424,11 +406,7 @@ def _track(args) -> int:
         skeleton = None
         body = None
         if args.skeleton == "model" or refinement is None:
-            from ..evaluation.protocol import scale_skeleton
-
-            skeleton = model.skeleton
-            if args.height:
-                skeleton = scale_skeleton(skeleton, (args.height - 0.1) / (stature(skeleton) - 0.1))
+            skeleton = at_stature(model.skeleton, args.height) if args.height else model.skeleton
         else:
             body = BodyFit(BodyPrior.bundled(), args.height)
 
@@ -441,7 +419,9 @@ def _track(args) -> int:
             progress=_progress,
         )  # fmt: skip
         result, cam = tracked.result, tracked.camera
-        check_upright(result, cam, args.camera or "camera")
+        if problem := pose_problem(result.joints3d, cam):
+            raise MotionFileError(f"{problem}, or give the intrinsics only (the pose is then estimated)",
+                                  args.camera or "camera")  # fmt: skip
         notes += tracked.notes
         if tracked.up_to_scale:
             notes.append("neither --height nor --camera-height given and the camera's pose unknown: the result is "

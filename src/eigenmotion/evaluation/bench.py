@@ -10,17 +10,19 @@ from pathlib import Path
 import numpy as np
 
 from ..baselines import ParticleOptions, track_no_prior, track_particles
-from ..cameras import Camera
 from ..models import MotionModel
-from ..shape import BodyPrior, stature
-from ..shape.ground import guess_intrinsics
-from ..tracking import BodyFit, JointProjectionTerm, RefineOptions, Tracker, TrackerOptions, refine
+from ..tracking import JointProjectionTerm, RefineOptions, Tracker, TrackerOptions, refine
 from ..tracking.pipeline import track_observations
-from .protocol import CAMERAS, SKELETONS, SequenceResult, aggregate, scaled_skeleton, score, synthetic_sequence
-
-
-def _projection_terms(camera: Camera, keypoints, joints) -> list:
-    return [JointProjectionTerm(camera, keypoints, joints)]
+from .protocol import (
+    CAMERAS,
+    SKELETONS,
+    SequenceResult,
+    aggregate,
+    projection_terms,
+    protocol_inputs,
+    score,
+    synthetic_sequence,
+)
 
 
 def run_bench(
@@ -59,26 +61,19 @@ def run_bench(
     for p_index, path in enumerate(paths):
         done = p_index * len(per_method)
         seq = synthetic_sequence(path, every=every, seed=seed, noise_px=noise_px, drop=drop)
-        own = seq.truth_canonical.skeleton
-        body = None
-        if skeleton == "own":
-            skel = own
-        elif skeleton == "model":
-            skel = scaled_skeleton(model, seq, options)
-        else:
-            from ..models.learn import subject_of
-
-            body = BodyFit(BodyPrior.bundled(exclude_subjects={subject_of(Path(path))}), stature(own))
+        opts = options or TrackerOptions()
+        cam, skel_given, body = protocol_inputs(model, seq, path, skeleton, camera, 1.0, opts)
+        if body is not None:  # the baselines track with the prior's mean body at the subject's height
             skel = body.prior.skeleton(body.stature)
+        else:
+            assert skel_given is not None
+            skel = skel_given
         started = time.perf_counter()
-        cam = seq.camera
         if camera != "full":
-            k = cam.K if camera == "intrinsics" else guess_intrinsics(cam.width, cam.height)
-            given = Camera(k, np.eye(3), np.zeros(3), cam.width, cam.height, posed=False)
-            terms = partial(_projection_terms, keypoints=seq.keypoints, joints=seq.joints)
+            terms = partial(projection_terms, keypoints=seq.keypoints, joints=seq.joints)
             cam = track_observations(
-                model, terms, seq.n_frames, seq.fps, given, estimate_pose=True, skeleton=skel,
-                options=options or TrackerOptions(), refinement=None,
+                model, terms, seq.n_frames, seq.fps, cam, estimate_pose=True, skeleton=skel, options=opts,
+                refinement=None,
             ).camera  # fmt: skip
         term = JointProjectionTerm(cam, seq.keypoints, seq.joints)
         tracker = Tracker(model, skel, options or TrackerOptions())

@@ -22,6 +22,7 @@ import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -39,7 +40,7 @@ from ..shape.ground import guess_intrinsics
 from ..skeleton import Skeleton
 from ..tracking import JointProjectionTerm, Tracker, TrackerOptions, TrackResult
 from ..tracking.pipeline import track_observations
-from ..tracking.refine import BodyFit, RefineOptions, fit_global, refine
+from ..tracking.refine import BodyFit, RefineOptions, fit_global
 from ..tracking.trust import OutsideModel, outside_model
 
 REFINEMENT = RefineOptions()  # evaluate's default: the whole-sequence refinement after the window
@@ -272,54 +273,71 @@ def evaluate_sequence(
         raise ValueError(f"camera must be one of {', '.join(CAMERAS)}, got {camera!r}")
     if not np.isfinite(focal_scale) or focal_scale <= 0:
         raise ValueError(f"focal_scale must be positive, got {focal_scale}")
+    if global_style and (skeleton == "estimated" or camera != "full" or focal_scale != 1.0):
+        raise ValueError("the global one-style fit runs with the own or model skeleton and the full camera")
     seq = synthetic_sequence(path, joints, noise_px, drop, seed, view, every, elevation)
     own = seq.truth_canonical.skeleton
     opts = options or TrackerOptions()
     inputs = {"skeleton": skeleton, "camera": camera, "height_m": round(stature(own), 4)}
     if focal_scale != 1.0:
         inputs["focal_scale"] = focal_scale
+    if skeleton == "estimated" and body_prior is None:  # built before the clock starts: it is not tracking
+        body_prior = held_out_prior(path)
     started = time.perf_counter()
-    if skeleton != "estimated" and camera == "full" and focal_scale == 1.0:
-        skel = own if skeleton == "own" else scaled_skeleton(model, seq, opts)
-        tracker = Tracker(model, skel, opts)
-        result = tracker.track([seq.term()], seq.n_frames, seq.fps, progress=progress("tracking") if progress else None)
-        if global_style:
-            result = fit_global(tracker, [seq.term()], result)
-        elif refinement is not None:
-            result = refine(
-                tracker, [seq.term()], result, refinement, progress=progress("refining") if progress else None
-            )
-        seconds = time.perf_counter() - started
-        judged = outside_model(tracker, [seq.term()], result, refinement=refinement)
-        return score(seq, result, seconds, inputs=inputs, outside=judged), result
+    cam, skel_given, body = protocol_inputs(model, seq, path, skeleton, camera, focal_scale, opts, body_prior)
+    terms = projection_terms(cam, seq.keypoints, seq.joints)
     if global_style:
-        raise ValueError("the global one-style fit runs with the own or model skeleton and the full camera")
+        tracker = Tracker(model, skel_given, opts)
+        tracked = tracker.track(terms, seq.n_frames, seq.fps, progress=progress("tracking") if progress else None)
+        result = fit_global(tracker, terms, tracked)
+        judged = outside_model(tracker, terms, result, refinement=refinement)
+        return score(seq, result, time.perf_counter() - started, inputs=inputs, outside=judged), result
+    out = track_observations(
+        model, partial(projection_terms, keypoints=seq.keypoints, joints=seq.joints), seq.n_frames, seq.fps, cam,
+        estimate_pose=camera != "full", skeleton=skel_given, body=body, options=opts, refinement=refinement,
+        progress=progress,
+    )  # fmt: skip
+    if out.notes:
+        inputs["notes"] = out.notes
+    seconds = time.perf_counter() - started
+    terms = projection_terms(out.camera, seq.keypoints, seq.joints)
+    judged = outside_model(Tracker(model, out.result.skeleton, opts), terms, out.result, refinement=refinement)
+    return score(seq, out.result, seconds, out.camera, inputs, judged), out.result
+
+
+def projection_terms(camera: Camera, keypoints: NDArray, joints: NDArray) -> list[JointProjectionTerm]:
+    """The protocol's one observation term, 2D joints seen through ``camera``."""
+    return [JointProjectionTerm(camera, keypoints, joints)]
+
+
+def protocol_inputs(
+    model: MotionModel, seq: SyntheticSequence, path: str | Path | Motion, skeleton: str, camera: str,
+    focal_scale: float, options: TrackerOptions, body_prior: BodyPrior | None = None,
+) -> tuple[Camera, Skeleton | None, BodyFit | None]:  # fmt: skip
+    """What the protocol hands the tracker (see :func:`evaluate_sequence`): the camera (with
+    ``camera="full"`` the protocol's, else its intrinsics, or guessed ones, times
+    ``focal_scale``, marked unposed), and either a skeleton or a body to estimate at the
+    subject's height against ``body_prior`` (default: the bundled prior without the subject)."""
     given = seq.camera
     k = given.K.copy() if camera != "guess" else guess_intrinsics(given.width, given.height)
     k[0, 0] *= focal_scale
     k[1, 1] *= focal_scale
-    cam = Camera(k, given.R_cam_world, given.t_cam_world, given.width, given.height, given.dist)
-    body = None
-    skel_given: Skeleton | None = None
-    if skeleton == "estimated":
-        from ..models.learn import subject_of
+    cam = Camera(k, given.R_cam_world, given.t_cam_world, given.width, given.height, given.dist,
+                 posed=camera == "full")  # fmt: skip
+    own = seq.truth_canonical.skeleton
+    if skeleton == "own":
+        return cam, own, None
+    if skeleton == "model":
+        return cam, scaled_skeleton(model, seq, options), None
+    return cam, None, BodyFit(body_prior or held_out_prior(path), stature(own))
 
-        prior = body_prior or BodyPrior.bundled(
-            exclude_subjects={subject_of(path if isinstance(path, Motion) else Path(path))}
-        )
-        body = BodyFit(prior, stature(own))
-    else:
-        skel_given = own if skeleton == "own" else scaled_skeleton(model, seq, opts)
-    out = track_observations(
-        model, lambda c: [JointProjectionTerm(c, seq.keypoints, seq.joints)], seq.n_frames, seq.fps, cam,
-        estimate_pose=camera != "full", skeleton=skel_given, body=body, options=opts, refinement=refinement,
-        progress=progress,
-    )  # fmt: skip
-    inputs["notes"] = out.notes
-    seconds = time.perf_counter() - started
-    terms = [JointProjectionTerm(out.camera, seq.keypoints, seq.joints)]
-    judged = outside_model(Tracker(model, out.result.skeleton, opts), terms, out.result, refinement=refinement)
-    return score(seq, out.result, seconds, out.camera, inputs, judged), out.result
+
+def held_out_prior(path: str | Path | Motion) -> BodyPrior:
+    """The bundled body prior without the subject of ``path`` (CMU naming), so that the
+    subject's own body is unknown to the tracker."""
+    from ..models.learn import subject_of
+
+    return BodyPrior.bundled(exclude_subjects={subject_of(path if isinstance(path, Motion) else Path(path))})
 
 
 def scale_skeleton(base: Skeleton, scale: float) -> Skeleton:

@@ -18,6 +18,7 @@ __all__ = [
     "forward",
     "forward_reference",
     "forward_with_frames",
+    "forward_with_frames_and_jacobian",
     "forward_with_jacobian",
     "jacobian_reference",
     "offset_jacobian",
@@ -75,6 +76,18 @@ def forward_with_jacobian(
     pos, _, jac = run_kinematics(skel.kernel_arrays(), t, q, True)
     assert jac is not None
     return pos.reshape(batch + (skel.n_joints, 3)), jac.reshape(batch + (skel.n_joints, 3, 6 + skel.n_dofs))
+
+
+def forward_with_frames_and_jacobian(
+    skel: Skeleton, root_position: ArrayLike, root_rotation: ArrayLike, angles: ArrayLike
+) -> tuple[NDArray, NDArray, NDArray]:
+    """Positions (..., J, 3), global joint frames (..., J, 3, 3) and the pose Jacobian
+    (..., J, 3, 6 + D), from one run of the kernel."""
+    batch, t, q = _prepare(skel, root_position, root_rotation, angles)
+    pos, glob, jac = run_kinematics(skel.kernel_arrays(), t, q, True)
+    assert jac is not None
+    n = skel.n_joints
+    return pos.reshape(batch + (n, 3)), glob.reshape(batch + (n, 3, 3)), jac.reshape(batch + (n, 3, 6 + skel.n_dofs))
 
 
 def offset_jacobian(skel: Skeleton, frames: NDArray) -> NDArray:

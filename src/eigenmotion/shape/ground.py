@@ -63,32 +63,43 @@ def camera_from_ground(camera: Camera, up_cam: NDArray, camera_height: float) ->
     return Camera(camera.K, r, t, camera.width, camera.height, camera.dist, camera.name)
 
 
-def ground_from_body(
-    joints_cam: NDArray, contact: NDArray | None = None, clearance: float = TOE_CLEARANCE_M
-) -> tuple[NDArray, float]:
+_J = {n: i for i, n in enumerate(CANONICAL_JOINTS)}
+
+
+def _body_axes(joints: NDArray) -> NDArray:
+    """(T, 3) unit vectors from the mid-ankles to the neck of canonical joints (T, 19, 3)."""
+    axis = joints[:, _J["neck"]] - 0.5 * (joints[:, _J["l_ankle"]] + joints[:, _J["r_ankle"]])
+    return axis / np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-9)
+
+
+def ground_from_body(joints_cam: NDArray, clearance: float = TOE_CLEARANCE_M) -> tuple[NDArray, float]:
     """Up (unit, camera coordinates) and the camera's height above the floor from tracked
-    canonical joints in camera coordinates (T, 19, 3); ``contact`` (T, 2) weights of the
-    toes being planted (default: the lower toe of each frame)."""
-    j = {n: i for i, n in enumerate(CANONICAL_JOINTS)}
-    ankles = 0.5 * (joints_cam[:, j["l_ankle"]] + joints_cam[:, j["r_ankle"]])
-    axis = joints_cam[:, j["neck"]] - ankles
-    up = (axis / np.linalg.norm(axis, axis=1, keepdims=True)).mean(0)
+    canonical joints in camera coordinates (T, 19, 3); the lower toe of each frame stands
+    on the floor."""
+    up = _body_axes(joints_cam).mean(0)
     up /= np.linalg.norm(up)
-    toes = joints_cam[:, [j["l_toe"], j["r_toe"]]]
-    if contact is None:
-        planted = toes[np.arange(len(toes)), np.argmin(toes @ up, axis=1)]
-        weights = np.ones(len(planted))
-    else:
-        planted = toes.reshape(-1, 3)
-        weights = np.asarray(contact, float).reshape(-1)
-    keep = weights > 0.5
-    if keep.sum() >= 3:
-        pts = planted[keep]
-        _, sv, vt = np.linalg.svd(pts - pts.mean(0), full_matrices=False)
-        if sv[0] / np.sqrt(len(pts)) > 0.25:  # the planted feet advance along a (level) path
+    toes = joints_cam[:, [_J["l_toe"], _J["r_toe"]]]
+    planted = toes[np.arange(len(toes)), np.argmin(toes @ up, axis=1)]
+    if len(planted) >= 3:
+        _, sv, vt = np.linalg.svd(planted - planted.mean(0), full_matrices=False)
+        if sv[0] / np.sqrt(len(planted)) > 0.25:  # the planted feet advance along a (level) path
             path = vt[0]
             up = up - (up @ path) * path
             up /= np.linalg.norm(up)
     lowest = np.min(toes @ up, axis=1)
     floor = float(np.median(lowest)) - clearance  # u . x of the floor
     return up, -floor
+
+
+def pose_problem(joints3d: NDArray, camera: Camera) -> str | None:
+    """What is wrong with a camera pose under which the tracked person (canonical joints in
+    the world, (T, 19, 3)) stands behind the camera or not upright in the tracker's world
+    (y up, floor at y = 0); None when nothing is."""
+    if np.median(camera.to_camera(joints3d[:, 0])[:, 2]) <= 0:
+        return "the camera's pose puts the person behind the camera; check R and t (x_cam = R x_world + t)"
+    up = float(np.median(_body_axes(joints3d)[:, 1]))
+    if up < 0.5:
+        tilt = np.degrees(np.arccos(np.clip(up, -1, 1)))
+        return (f"with this camera pose the person is not upright (body axis {tilt:.0f} deg from the world's +y); "
+                "the tracker's world is y up with the floor at y = 0: check R")  # fmt: skip
+    return None

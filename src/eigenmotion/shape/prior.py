@@ -81,6 +81,17 @@ def with_offsets(base: Skeleton, offsets: NDArray) -> Skeleton:
     return Skeleton(base.names, base.parents, offsets, base.joint_axes, limits=base.limits, family=base.family)
 
 
+def offsets_at_stature(offsets: NDArray, height: float) -> NDArray:
+    """Canonical offsets scaled (all alike) to a standing height of ``height``."""
+    off = np.asarray(offsets, float)
+    return off * (height - STATURE_ALLOWANCE_M) / (stature(off) - STATURE_ALLOWANCE_M)
+
+
+def at_stature(skel: Skeleton, height: float) -> Skeleton:
+    """The canonical skeleton scaled to a standing height of ``height``."""
+    return with_offsets(skel, offsets_at_stature(skel.offsets, height))
+
+
 @dataclass(frozen=True)
 class BodyPrior:
     """Gaussian prior on the proportions (rest offsets / stature) of the canonical body.
@@ -155,8 +166,7 @@ class BodyPrior:
     # ----------------------------------------------------------------- use
     def offsets(self, height: float | None = None) -> NDArray:
         """Mean offsets (J, 3) of a person of ``height`` (default: the prior's mean stature)."""
-        h = self.mean_stature if height is None else height
-        return self.mean * (h - STATURE_ALLOWANCE_M) / (stature(self.mean) - STATURE_ALLOWANCE_M)
+        return offsets_at_stature(self.mean, self.mean_stature if height is None else height)
 
     def skeleton(self, height: float | None = None) -> Skeleton:
         """The canonical skeleton of the mean proportions at ``height``."""

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..cameras import Camera
 from ..models import MotionModel
-from ..shape import STATURE_ALLOWANCE_M, stature, with_offsets
+from ..shape import at_stature, stature
 from ..shape.ground import camera_from_ground, ground_from_body, level_camera
 from ..skeleton import Skeleton
 from .refine import BodyFit, RefineOptions, refine
@@ -66,12 +66,6 @@ def _track(model, skel, terms, n_frames, fps, options, refinement, body, progres
         result = refine(tracker, terms, result, refinement, body,
                         progress=progress("refining" + label) if progress else None)  # fmt: skip
     return result
-
-
-def _at_stature(skeleton: Skeleton, height: float) -> Skeleton:
-    """The skeleton scaled to a standing height of ``height``."""
-    ratio = (height - STATURE_ALLOWANCE_M) / (stature(skeleton) - STATURE_ALLOWANCE_M)
-    return with_offsets(skeleton, skeleton.offsets * ratio)
 
 
 def _camera_height(result: TrackResult, camera: Camera) -> float:
@@ -136,7 +130,7 @@ def track_observations(
             # the window tracks better with proportions near the person's than with the prior's mean
             if scale_from_floor:
                 body = replace(body, height=float(np.clip(stature(result.skeleton) * scale, 0.8, 2.4)))
-            skeleton = _at_stature(result.skeleton, body.stature)
+            skeleton = at_stature(result.skeleton, body.stature)
     assert result is not None
     if estimate_pose:
         tilt = np.degrees(np.arcsin(np.clip(cam.R_cam_world[2, 1], -1, 1)))

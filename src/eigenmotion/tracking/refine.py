@@ -46,8 +46,8 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from ..cycles import CONTACT_POINTS
-from ..kinematics import forward, forward_with_frames, forward_with_jacobian, offset_jacobian
-from ..shape import BodyPrior, stature, stature_gradient, with_offsets
+from ..kinematics import forward, forward_with_frames_and_jacobian, forward_with_jacobian, offset_jacobian
+from ..shape import BodyPrior, check_height, stature, stature_gradient, with_offsets
 from . import cues
 from .banded import FrameBlockJacobian, FrameLayout
 from .lm import LMOptions, levenberg_marquardt
@@ -119,6 +119,10 @@ class BodyFit:
     sd_symmetry: float | None = 0.006
     sd_midline: float | None = 0.01
     prior_rate: float | None = 30.0
+
+    def __post_init__(self) -> None:
+        if self.height is not None:
+            check_height(self.height, "the person's height")
 
     @property
     def stature(self) -> float:
@@ -327,11 +331,11 @@ def sequence_energy(
     def residuals(s: NDArray, with_jac: bool):
         _, _, g, pe, angles = unpack(s)
         skel = skeleton(s)
-        if with_jac:
+        if with_jac and body is not None:  # the terms see the offsets' derivatives as extra pose columns
+            pos, glob, jac = forward_with_frames_and_jacobian(skel, g[:, :3], g[:, 3:], angles)
+            jac = np.concatenate([jac, offset_jacobian(skel, glob)], axis=-1)
+        elif with_jac:
             pos, jac = forward_with_jacobian(skel, g[:, :3], g[:, 3:], angles)
-            if body is not None:  # the terms see the offsets' derivatives as extra pose columns
-                _, glob = forward_with_frames(skel, g[:, :3], g[:, 3:], angles)
-                jac = np.concatenate([jac, offset_jacobian(skel, glob)], axis=-1)
         else:
             pos, jac = forward(skel, g[:, :3], g[:, 3:], angles), None
         res = [prior @ s - prior_b]
