@@ -28,10 +28,13 @@ def test_fused_window_equals_composable_window():
     model, _, _, term, _, _ = _scene()
     tr = Tracker(model, options=TrackerOptions(components=None))
     frames = np.arange(4, 7)
-    pa, pb = tr._priors(3, np.array([0.2, 0.23]), np.zeros((2, 6)), np.zeros(3), 30.0)
+    history = (np.array([0.2, 0.23]), np.zeros((2, 6)), np.zeros(3))
     s = np.concatenate([[0.3, 0.1, -0.2], [0.25, 0.28, 0.31], np.tile([0, 1, 0.2, 0.1, 0.02, 0.0], 3)])
-    r1, j1 = tr._window_fun([term], frames, pa, pb, fused=False)(s, True)
-    r2, j2 = tr._window_fun([term], frames, pa, pb, fused=True)(s, True)
+    general = tr.window_energy([term], frames, 30.0, *history, compiled=False)
+    compiled = tr.window_energy([term], frames, 30.0, *history)
+    assert compiled.compiled and not general.compiled
+    r1, j1 = general(s, True)
+    r2, j2 = compiled(s, True)
     np.testing.assert_allclose(r1, r2, atol=1e-10)
     np.testing.assert_allclose(j1, j2, atol=1e-9)
 

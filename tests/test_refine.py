@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from eigenmotion.cameras import Camera
-from eigenmotion.kinematics import forward
+from eigenmotion.kinematics import forward, pose_body
 from eigenmotion.tracking import JointProjectionTerm, RefineOptions, Tracker, TrackerOptions, TrackResult, refine
 from eigenmotion.tracking.refine import contact_gate, noise_scales, sequence_energy
 from tests.test_tracking import toy_model
@@ -75,8 +75,9 @@ def assert_energy_jacobian(energy) -> np.ndarray:
 
 
 def test_noise_scales_estimate_the_observation_noise():
-    _, truth, cam, _, _ = _walk()
-    pos = truth.copy()
+    model, truth, cam, mu, g = _walk()
+    pos = pose_body(model.skeleton, g[:, :3], g[:, 3:], model.pose(mu, np.array([0.4, -0.2, 0.1])).pose)
+    np.testing.assert_allclose(pos.positions, truth)
     rng = np.random.default_rng(4)
     noisy = JointProjectionTerm(cam, cam.project(truth) + rng.normal(size=(len(truth), 19, 2)) * 2.0, np.arange(19))
     exact = JointProjectionTerm(cam, cam.project(truth), np.arange(19))

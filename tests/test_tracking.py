@@ -63,8 +63,7 @@ def test_window_jacobian_matches_finite_differences():
     term = JointProjectionTerm(cam, kp, np.arange(19), huber_px=None)
     tr = Tracker(model, options=TrackerOptions(components=None))
     frames = np.arange(3, 6)
-    pa, pb = tr._priors(3, np.array([0.1, 0.12]), np.zeros((2, 6)), np.zeros(3), 30.0)
-    fun = tr._window_fun([term], frames, pa, pb)
+    fun = tr.window_energy([term], frames, 30.0, np.array([0.1, 0.12]), np.zeros((2, 6)), np.zeros(3))
     s = np.concatenate([[0.1, -0.2, 0.05], [0.14, 0.16, 0.18], np.tile([0.1, 0.9, 0.2, 0.3, 0.05, -0.02], 3)])
     _r, jac = fun(s, True)
     num = np.zeros_like(jac)
@@ -169,14 +168,14 @@ def test_divergence_detection_flags_bad_windows():
     m = tr.m
     good = np.concatenate([np.zeros(m), [0.1, 0.12, 0.14], np.tile([0, 1, 0, 0, 0, 0], 3)])
     frames = np.arange(3)
-    assert not tr._diverged(good, 10.0, [10.0] * 6, [term], frames)
+    assert not tr.diverged(good, 10.0, [10.0] * 6, [term], frames)
     behind = good.copy()
     behind[m + 3 : m + 6] = [9.0, 1.0, 0.0]  # the root behind the camera at x = 6
-    assert tr._diverged(behind, 10.0, [10.0] * 6, [term], frames)
+    assert tr.diverged(behind, 10.0, [10.0] * 6, [term], frames)
     far_style = good.copy()
-    far_style[:m] = 100 * tr._sd_alpha
-    assert tr._diverged(far_style, 10.0, [10.0] * 6, [term], frames)
-    assert tr._diverged(good, 10_000.0, [10.0] * 6, [term], frames)  # cost jump
+    far_style[:m] = 100 * tr.style_sd
+    assert tr.diverged(far_style, 10.0, [10.0] * 6, [term], frames)
+    assert tr.diverged(good, 10_000.0, [10.0] * 6, [term], frames)  # cost jump
     nan = good.copy()
     nan[0] = np.nan
-    assert tr._diverged(nan, 10.0, [10.0] * 6, [term], frames)
+    assert tr.diverged(nan, 10.0, [10.0] * 6, [term], frames)

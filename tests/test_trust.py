@@ -52,15 +52,15 @@ def _camera():
 def test_style_score_is_standard_normal_under_the_prior_and_flags_a_style_far_outside():
     tracker = _tracker()
     rng = np.random.default_rng(0)
-    prior = rng.normal(size=(4000, tracker.m)) * tracker._sd_alpha
+    prior = rng.normal(size=(4000, tracker.m)) * tracker.style_sd
     z = style_score(tracker, prior)
     assert abs(z.mean()) < 0.1 and abs(z.std() - 1.0) < 0.1  # Wilson-Hilferty: about N(0, 1)
     typical = style_score(tracker, 0.8 * prior[:60])  # a training-like style (a little shrunk by the prior)
-    far = style_score(tracker, np.tile(8.0 * tracker._sd_alpha, (60, 1)))  # 8 sd on every component
+    far = style_score(tracker, np.tile(8.0 * tracker.style_sd, (60, 1)))  # 8 sd on every component
     assert np.mean(typical > CALIBRATION.style) < 0.05
     assert np.all(far > CALIBRATION.style)
     n = 60
-    far_res = _result(tracker, n, alpha=np.tile(8.0 * tracker._sd_alpha, (n, 1)))
+    far_res = _result(tracker, n, alpha=np.tile(8.0 * tracker.style_sd, (n, 1)))
     flags = outside_model(tracker, [JointProjectionTerm(_camera(), _camera().project(far_res.joints3d), np.arange(19))],
                           far_res)  # fmt: skip
     assert flags.outside_model.all() and flags.outside_model_fraction == 1.0
@@ -70,7 +70,7 @@ def test_style_score_is_standard_normal_under_the_prior_and_flags_a_style_far_ou
 def test_phase_score_flags_a_stalled_and_a_too_fast_phase_not_the_cadence():
     tracker = _tracker()
     n = 60
-    rate = tracker._cadence(FPS)[0]
+    rate = tracker.cadence(FPS)[0]
     moving = np.ones(n)
     on_cadence = phase_score(tracker, rate * np.arange(n), moving, FPS, 0.5)
     stalled = phase_score(tracker, np.full(n, 0.3), moving, FPS, 0.5)
@@ -89,7 +89,7 @@ def test_phase_score_flags_a_stalled_and_a_too_fast_phase_not_the_cadence():
 def test_a_stalled_phase_is_flagged_over_half_a_second():
     tracker = _tracker()
     n = 90
-    rate = tracker._cadence(FPS)[0]
+    rate = tracker.cadence(FPS)[0]
     mu = rate * np.arange(n)
     mu[30:] = mu[30]  # stalls from frame 30 on while the legs keep moving
     res = _result(tracker, n, mu=mu)

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from ..kinematics import forward, forward_with_jacobian
+from ..kinematics import forward, pose_body
 from ..skeleton import Skeleton
 from ..tracking.lm import LMOptions, levenberg_marquardt
 from ..tracking.window import TrackResult
@@ -32,13 +32,10 @@ def track_no_prior(
 
         def fun(s: NDArray, with_jac: bool, prev=prev, frame=frame):
             q = s[None]
-            if with_jac:
-                pos, jac = forward_with_jacobian(skel, q[:, :3], q[:, 3:6], q[:, 6:])
-            else:
-                pos, jac = forward(skel, q[:, :3], q[:, 3:6], q[:, 6:]), None
+            body = pose_body(skel, q[:, :3], q[:, 3:6], q[:, 6:], with_jacobian=with_jac)
             res, jacs = [], []
             for term in terms:
-                r, jp = term.residuals(frame, pos, jac)
+                r, jp = term.residuals(frame, body)
                 res.append(r[0])
                 if with_jac:
                     jacs.append(jp[0])

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..kinematics import forward
+from ..kinematics import forward, pose_body
 from ..models import MotionModel
 from ..skeleton import Skeleton
 from ..tracking.window import TrackResult
@@ -39,11 +39,11 @@ def _energy(model: MotionModel, skel: Skeleton, terms: Sequence, t: int, states:
     m = model.n_components
     alpha, mu, g = states[:, :m], states[:, m], states[:, m + 1 : m + 7]
     angles = model.pose(mu, alpha).pose
-    pos = forward(skel, g[:, :3], g[:, 3:], angles)
+    body = pose_body(skel, g[:, :3], g[:, 3:], angles)  # one "frame" per particle, all at t
     frames = np.full(len(states), t)
     total = np.zeros(len(states))
     for term in terms:
-        r, _ = term.residuals(frames, pos, None)
+        r, _ = term.residuals(frames, body)
         total += (r**2).sum(1)
     return total
 

@@ -12,9 +12,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..skeleton import Skeleton
 from .fast import run_kinematics
+from .posed import PosedBody, offset_jacobian, pose_body
 from .reference import forward_reference, jacobian_reference
 
 __all__ = [
+    "PosedBody",
     "forward",
     "forward_reference",
     "forward_with_frames",
@@ -22,6 +24,7 @@ __all__ = [
     "forward_with_jacobian",
     "jacobian_reference",
     "offset_jacobian",
+    "pose_body",
 ]
 
 
@@ -55,7 +58,7 @@ def forward(skel: Skeleton, root_position: ArrayLike, root_rotation: ArrayLike, 
     ndarray, shape (..., J, 3)
     """
     batch, t, q = _prepare(skel, root_position, root_rotation, angles)
-    pos, _, _ = run_kinematics(skel.kernel_arrays(), t, q, False)
+    pos, _, _, _ = run_kinematics(skel.kernel_arrays(), t, q, False)
     return pos.reshape(batch + (skel.n_joints, 3))
 
 
@@ -64,7 +67,7 @@ def forward_with_frames(
 ) -> tuple[NDArray, NDArray]:
     """Positions (..., J, 3) and global joint frames (..., J, 3, 3)."""
     batch, t, q = _prepare(skel, root_position, root_rotation, angles)
-    pos, glob, _ = run_kinematics(skel.kernel_arrays(), t, q, False)
+    pos, glob, _, _ = run_kinematics(skel.kernel_arrays(), t, q, False)
     return pos.reshape(batch + (skel.n_joints, 3)), glob.reshape(batch + (skel.n_joints, 3, 3))
 
 
@@ -73,7 +76,7 @@ def forward_with_jacobian(
 ) -> tuple[NDArray, NDArray]:
     """Positions (..., J, 3) and their Jacobian (..., J, 3, 6 + D) w.r.t. the pose parameters."""
     batch, t, q = _prepare(skel, root_position, root_rotation, angles)
-    pos, _, jac = run_kinematics(skel.kernel_arrays(), t, q, True)
+    pos, _, jac, _ = run_kinematics(skel.kernel_arrays(), t, q, True)
     assert jac is not None
     return pos.reshape(batch + (skel.n_joints, 3)), jac.reshape(batch + (skel.n_joints, 3, 6 + skel.n_dofs))
 
@@ -84,26 +87,7 @@ def forward_with_frames_and_jacobian(
     """Positions (..., J, 3), global joint frames (..., J, 3, 3) and the pose Jacobian
     (..., J, 3, 6 + D), from one run of the kernel."""
     batch, t, q = _prepare(skel, root_position, root_rotation, angles)
-    pos, glob, jac = run_kinematics(skel.kernel_arrays(), t, q, True)
+    pos, glob, jac, _ = run_kinematics(skel.kernel_arrays(), t, q, True)
     assert jac is not None
     n = skel.n_joints
     return pos.reshape(batch + (n, 3)), glob.reshape(batch + (n, 3, 3)), jac.reshape(batch + (n, 3, 6 + skel.n_dofs))
-
-
-def offset_jacobian(skel: Skeleton, frames: NDArray) -> NDArray:
-    """d positions / d rest offsets of the non-root joints, (..., J, 3, 3 (J - 1)).
-
-    ``frames`` are the global joint frames (..., J, 3, 3) of :func:`forward_with_frames`. With
-    the BVH convention a joint sits at its parent plus the parent's frame times its offset, so
-    offset j moves joint j and everything below it by the parent's frame.
-    """
-    if skel.convention != "parent":
-        raise ValueError("offset derivatives need a skeleton with the parent (BVH) convention")
-    batch = frames.shape[:-3]
-    n = skel.n_joints
-    out = np.zeros(batch + (n, 3, 3 * (n - 1)))
-    for j in range(1, n):
-        p = int(skel.parents[j])
-        out[..., j, :, :] = out[..., p, :, :]
-        out[..., j, :, 3 * (j - 1) : 3 * j] = frames[..., p, :, :]
-    return out

@@ -56,19 +56,19 @@ def _rotvec(v0, v1, v2, rot, jl):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def _kinematics(
-    parents, offsets, pre, start, axis, desc, own, root_pos, q, want_jac, pos, glob, jac
+    parents, offsets, pre, start, axis, desc, own, root_pos, q, want_jac, pos, glob, jac, axes
 ):  # pragma: no cover
     n_frames = q.shape[0]
     n_joints = parents.shape[0]
     m = np.empty((3, 3))
     tmp = np.empty((3, 3))
     eye = np.eye(3)
-    # world axis and pivot of every rotation dof of the current frame
-    n_rot = axis.shape[0]
-    waxis = np.empty((n_rot, 3))
+    # world axis of every rotation dof, per frame (``axes``, (T, n_rot, 3); (1, n_rot, 3) unused
+    # without the Jacobian)
     rot = np.empty((3, 3))
     jl = np.empty((3, 3))
     for t in range(n_frames):
+        waxis = axes[t if want_jac else 0]
         for j in range(n_joints):
             p = parents[j]
             parent_frame = eye if p < 0 else glob[t, p]
@@ -139,18 +139,23 @@ def _kinematics(
 
 def run_kinematics(
     arrays: tuple, root_position: NDArray, q: NDArray, want_jac: bool
-) -> tuple[NDArray, NDArray, NDArray | None]:
-    """Call the compiled kernel; ``q`` holds the root rotation then the joint angles per frame."""
+) -> tuple[NDArray, NDArray, NDArray | None, NDArray | None]:
+    """Call the compiled kernel; ``q`` holds the root rotation then the joint angles per frame.
+
+    Returns positions (T, J, 3), global joint frames (T, J, 3, 3) and, with ``want_jac``, the
+    position Jacobian (T, J, 3, 3 + n_rot) and the world axis of every rotation dof (T, n_rot, 3).
+    """
     parents, offsets, pre, start, axis, desc, own = arrays
     n_frames = q.shape[0]
     n_joints = parents.shape[0]
     pos = np.empty((n_frames, n_joints, 3))
     glob = np.empty((n_frames, n_joints, 3, 3))
     jac = np.zeros((n_frames, n_joints, 3, 3 + q.shape[1])) if want_jac else np.zeros((1, 1, 1, 1))
+    axes = np.zeros((n_frames if want_jac else 1, q.shape[1], 3))
     _kinematics(
         parents, offsets, pre, start, axis, desc, own,
         np.ascontiguousarray(root_position, dtype=np.float64),
         np.ascontiguousarray(q, dtype=np.float64),
-        want_jac, pos, glob, jac,
+        want_jac, pos, glob, jac, axes,
     )  # fmt: skip
-    return pos, glob, (jac if want_jac else None)
+    return pos, glob, (jac if want_jac else None), (axes if want_jac else None)

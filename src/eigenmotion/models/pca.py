@@ -146,6 +146,14 @@ class PCAMotionModel:
     def _stack(self) -> None:
         self._basis = np.concatenate([self.mean_[None], self.components_], axis=0)  # (m + 1, S, D)
 
+    @property
+    def basis(self) -> NDArray:
+        """(m + 1, S, D): the mean motion then the m eigen-motions, S samples of D angles each
+        (the Catmull-Rom control points of psi; read-only)."""
+        view = self._basis.view()
+        view.flags.writeable = False
+        return view
+
     @classmethod
     def from_arrays(cls, mean, eigen_motions, eigenvalues, cyclic, training_alpha, n_components) -> PCAMotionModel:
         """Rebuild a fitted model (``eigen_motions`` and ``training_alpha`` may hold more than m)."""

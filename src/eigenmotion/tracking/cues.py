@@ -1,5 +1,9 @@
 """Cues read off the observations before and during tracking: where the subject is, how much
-the legs move, how fast each foot moves, and where a golf swing's key postures are."""
+the legs move, how fast each foot moves, and where a golf swing's key postures are.
+
+They read the terms that observe joints directly (the
+:class:`~eigenmotion.tracking.protocol.JointObservations` capability: 2D keypoints, 3D points)
+and ignore the others."""
 
 from __future__ import annotations
 
@@ -11,7 +15,7 @@ from scipy.ndimage import uniform_filter1d
 
 from ..cycles import CONTACT_POINTS, CycleDetectionError, swing_key_frames
 from ..skeleton import Skeleton
-from .terms import Joint3DTerm, JointProjectionTerm
+from .protocol import JointObservations
 
 ACTIVITY_BASELINE_S = 0.25  # seconds over which the legs' image displacement is measured
 
@@ -28,12 +32,12 @@ def limb_activity(skel: Skeleton, terms: Sequence, n_frames: int, fps: float) ->
     """
     names = skel.names
     for term in terms:
-        if not isinstance(term, JointProjectionTerm):
+        if not isinstance(term, JointObservations):
             continue
         cols = {names[j]: k for k, j in enumerate(term.joints)}
         if not all(n in cols for n in ("l_ankle", "r_ankle", "l_hip", "r_hip")):
             continue
-        kp = term.keypoints
+        kp = term.tracks()
         hips = 0.5 * (kp[:, cols["l_hip"]] + kp[:, cols["r_hip"]])
         rel = np.stack([kp[:, cols["l_ankle"]] - hips, kp[:, cols["r_ankle"]] - hips], axis=1)
         leg = np.linalg.norm(kp[:, cols["l_ankle"]] - hips, axis=-1)
@@ -63,19 +67,18 @@ def _displacement_rate(x: NDArray, fps: float) -> NDArray:
 
 
 def foot_speed(skel: Skeleton, terms: Sequence, joints3d: NDArray, fps: float) -> NDArray:
-    """(T, 4) speed (m/s) of each of :data:`CONTACT_POINTS` as the observations show it.
-
-    2D keypoints: the point's image displacement over the activity baseline (a quarter
-    second), turned into metres at the depth of ``joints3d`` (a tracked estimate); 3D points:
-    their own displacement. Several terms: the fastest (a foot moving along one camera's line
-    of sight looks still in that camera only). NaN where no term observes the point.
+    """(T, 4) speed (m/s) of each of :data:`CONTACT_POINTS` as the observations show it: the
+    point's displacement over the activity baseline (a quarter second), in metres at the
+    positions of ``joints3d`` (a tracked estimate; e.g. pixels at that depth). Several terms:
+    the fastest (a foot moving along one camera's line of sight looks still in that camera
+    only). NaN where no term observes the point.
     """
     n = len(joints3d)
     out = np.full((n, len(CONTACT_POINTS)), np.nan)
     for term in terms:
-        if not isinstance(term, (JointProjectionTerm, Joint3DTerm)):
+        if not isinstance(term, JointObservations):
             continue
-        obs = term.keypoints if isinstance(term, JointProjectionTerm) else term.points
+        obs = term.tracks()
         if len(obs) != n:
             continue
         for c, name in enumerate(CONTACT_POINTS):
@@ -83,9 +86,7 @@ def foot_speed(skel: Skeleton, terms: Sequence, joints3d: NDArray, fps: float) -
             if not len(cols):
                 continue
             v = _displacement_rate(obs[:, cols[0]], fps)
-            if isinstance(term, JointProjectionTerm):
-                depth = term.camera.to_camera(joints3d[:, skel.index(name)])[:, 2]
-                v = v * np.maximum(depth, 0.05) / term.camera.K[0, 0]
+            v = v * term.metres_per_unit(joints3d[:, None, skel.index(name)])[:, 0]
             out[:, c] = np.fmax(out[:, c], v)
     return out
 
@@ -93,24 +94,24 @@ def foot_speed(skel: Skeleton, terms: Sequence, joints3d: NDArray, fps: float) -
 def phase_from_hands(
     skel: Skeleton, key_phases: Sequence[float], terms: Sequence, n_frames: int, fps: float
 ) -> NDArray | None:
-    """Acyclic models (golf): phase through the key postures found in the 2D hand track.
+    """Acyclic models (golf): phase through the key postures found in the hand tracks.
 
-    The hands' image height relative to the hips (or to the other joints) gives the top of
+    The hands' height relative to the hips (or to the other joints) gives the top of
     the backswing, the hit and the finish as for motion capture; the phase is piecewise
     linear through the model's key phases and clamped outside the swing (section 5.4.1).
-    Returns None when no swing is found in the keypoints.
+    Returns None when no swing is found in the observations.
     """
     names = skel.names
     for term in terms:
-        if not isinstance(term, JointProjectionTerm) or len(key_phases) < 2:
+        if not isinstance(term, JointObservations) or len(key_phases) < 2:
             continue
         cols = {names[j]: k for k, j in enumerate(term.joints)}
         hands = [cols[n] for n in ("l_wrist", "r_wrist") if n in cols]
         if not hands:
             continue
         ref = [cols[n] for n in ("l_hip", "r_hip", "pelvis") if n in cols] or list(range(len(term.joints)))
-        v = term.keypoints[..., 1]
-        h = np.nanmean(v[:, ref], axis=1) - np.nanmean(v[:, hands], axis=1)
+        up = term.heights()
+        h = np.nanmean(up[:, hands], axis=1) - np.nanmean(up[:, ref], axis=1)
         ok = np.isfinite(h)
         if ok.sum() < 10:
             continue
@@ -124,24 +125,11 @@ def phase_from_hands(
 
 
 def root_guess(skel: Skeleton, terms: Sequence, frame: int = 0) -> NDArray:
-    """Root position from one frame's 2D keypoints (depth from the skeleton's height) or 3D points."""
+    """Root position at ``frame`` from the first term that can say (see
+    :meth:`~eigenmotion.tracking.protocol.JointObservations.locate`); the origin otherwise."""
     for term in terms:
-        if isinstance(term, JointProjectionTerm):
-            kp = term.keypoints[frame]
-            ok = np.isfinite(kp).all(-1)
-            if ok.sum() < 2:
-                continue
-            cam = term.camera
-            rest = skel.rest_positions()
-            height = float(np.ptp(rest[:, 1]))
-            px = float(np.ptp(kp[ok, 1]))
-            depth = cam.K[1, 1] * height / max(px, 1.0)
-            centre = kp[ok].mean(0)
-            ray = np.linalg.solve(cam.K, np.array([centre[0], centre[1], 1.0]))
-            return cam.R_cam_world.T @ (ray * depth - cam.t_cam_world)
-        pts = getattr(term, "points", None)
-        if pts is not None:
-            p0 = pts[frame][np.isfinite(pts[frame]).all(-1)]
-            if len(p0):
-                return p0.mean(0)
+        if isinstance(term, JointObservations):
+            guess = term.locate(skel, frame)
+            if guess is not None:
+                return guess
     return np.zeros(3)

@@ -1,10 +1,12 @@
 """Compiled residuals and Jacobian of the joint-projection energy over a window (the hot path).
 
-The same quantities as :class:`JointProjectionTerm` through :meth:`Tracker._window_fun`
-(psi from the Catmull-Rom eigen-motions, forward kinematics, pinhole projection, and the chain
-rule of eqs. 11-13), in one compiled pass with no Python between the pieces. Used when every
-observation term of a window is a plain (non-robust) joint projection; the composable path
-stays the reference and the tests compare the two.
+The same quantities as a :class:`~eigenmotion.tracking.terms.JointProjectionTerm` through
+:class:`~eigenmotion.tracking.energy.WindowEnergy`'s general path (psi from the Catmull-Rom
+eigen-motions, forward kinematics, pinhole projection, and the chain rule of eqs. 11-13), in
+one compiled pass with no Python between the pieces; the state's layout comes from
+:class:`~eigenmotion.tracking.layout.WindowLayout` (``mu_start``, ``g_start``). Used when the
+window's one term offers :class:`~eigenmotion.tracking.protocol.CompiledWindow` arrays; the
+general path stays the reference and the tests compare the two.
 """
 
 from __future__ import annotations
@@ -71,6 +73,8 @@ def projection_window(
     s,
     m,
     f,
+    mu_start,
+    g_start,
     want_jac,
     r_out,
     j_out,
@@ -86,8 +90,8 @@ def projection_window(
     d_mu = np.zeros((f, n_dofs))
     d_alpha = np.zeros((f, n_dofs, m))
     for j in range(f):
-        _spline(s[m + j], n_samples, cyclic, idx, w, dw)
-        g0 = m + f + 6 * j
+        _spline(s[mu_start + j], n_samples, cyclic, idx, w, dw)
+        g0 = g_start + 6 * j
         for c in range(3):
             root[j, c] = s[g0 + c]
             angles[j, c] = s[g0 + 3 + c]
@@ -114,9 +118,10 @@ def projection_window(
     glob = np.empty((f, n_joints, 3, 3))
     n_par = 6 + n_dofs
     jac = np.zeros((f, n_joints, 3, n_par)) if want_jac else np.zeros((1, 1, 1, 1))
-    _kinematics(parents, offsets, pre, start, axis, desc, own, root, angles, want_jac, pos, glob, jac)
+    axes = np.zeros((f if want_jac else 1, 3 + n_dofs, 3))
+    _kinematics(parents, offsets, pre, start, axis, desc, own, root, angles, want_jac, pos, glob, jac, axes)
     fx, fy, cx, cy = kmat[0, 0], kmat[1, 1], kmat[0, 2], kmat[1, 2]
-    n_state = m + f + 6 * f
+    n_state = j_out.shape[1]  # the layout's n_state (unused without the Jacobian)
     dr = np.empty((2, n_par))
     for j in range(f):
         for k in range(n_kp):
@@ -157,6 +162,6 @@ def projection_window(
                 acc = 0.0
                 for d in range(n_dofs):
                     acc += dr[e, 6 + d] * d_mu[j, d]
-                j_out[rr, m + j] = acc
+                j_out[rr, mu_start + j] = acc
                 for c in range(6):
-                    j_out[rr, m + f + 6 * j + c] = dr[e, c]
+                    j_out[rr, g_start + 6 * j + c] = dr[e, c]

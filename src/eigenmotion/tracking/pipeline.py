@@ -28,8 +28,9 @@ from ..models import MotionModel
 from ..shape import at_stature, stature
 from ..shape.ground import camera_from_ground, ground_from_body, level_camera
 from ..skeleton import Skeleton
+from .options import TrackerOptions
 from .refine import BodyFit, RefineOptions, refine
-from .window import Tracker, TrackerOptions, TrackResult
+from .window import Tracker, TrackResult
 
 DEFAULT_OPTIONS = TrackerOptions()
 DEFAULT_REFINEMENT = RefineOptions()

@@ -46,58 +46,16 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from ..cycles import CONTACT_POINTS
-from ..kinematics import forward, forward_with_frames_and_jacobian, forward_with_jacobian, offset_jacobian
+from ..kinematics import forward, pose_body
 from ..shape import BodyPrior, check_height, stature, stature_gradient, with_offsets
 from . import cues
 from .banded import FrameBlockJacobian, FrameLayout
+from .layout import frame_state_jacobian
 from .lm import LMOptions, levenberg_marquardt
+from .options import RefineOptions
+from .priors import LinearPrior
+from .protocol import ObservationTerm
 from .window import Tracker, TrackResult
-
-
-@dataclass(frozen=True)
-class RefineOptions:
-    """Settings of the whole-sequence refinement.
-
-    ``residual_sd`` (rad) is the prior spread of the per-frame joint-angle residual (None: the
-    pose stays on the model); ``global_style`` uses one style for all frames (then the residual
-    defaults off in :func:`fit_global`). ``sigma_root_accel`` (m/s^2) replaces the window's
-    loose root prior: with the future in view, a walking pelvis's real accelerations (a few
-    m/s^2) can be asked for without lag. ``style_prior`` and ``sigma_alpha_rate`` play the
-    roles they have in :class:`TrackerOptions`, per frame. ``estimate_noise`` re-weights each
-    observation term from the residuals of the previous fit (the window's, then each of
-    ``noise_rounds`` refinements'), never below ``noise_floor``. ``iterations`` and
-    ``tolerance`` (relative cost decrease) stop the LM. ``sigma_residual_accel`` (rad/s^2)
-    asks the residual to change smoothly: a person's departure from the model is smooth in
-    time, observation noise is not; with ``loose_first_round`` the first of the ``noise_rounds``
-    goes without it (a continuation that lets a late phase catch up before the residual is
-    asked to be smooth). ``sigma_contact_speed`` (m/s; None: off) is the spread of a
-    planted foot point's speed: the model's contact probability at each frame's phase (both
-    feet when the legs are still in the images), times the observations' :func:`contact_gate`
-    (which releases a point whose observed speed rises through ``contact_release``, m/s),
-    weights a no-sliding prior on the ankles and toes. Sequences longer
-    than ``chunk_frames`` are refined in chunks that overlap by ``chunk_overlap`` frames; each
-    chunk starts from two frames of the previous one held fixed (the priors' history), so
-    time and memory grow linearly with the length (not in the global mode: one style).
-    The values were chosen on the training walks (02_01, 06_01, 07_01, 08_01) only.
-    """
-
-    iterations: int = 30
-    tolerance: float = 1e-5
-    residual_sd: float | None = 0.05
-    loose_first_round: bool = True
-    global_style: bool = False
-    sigma_root_accel: float = 5.0
-    style_prior: float = 0.3
-    sigma_alpha_rate: float = 0.5
-    estimate_noise: bool = True
-    noise_floor: float = 0.1
-    noise_rounds: int = 2
-    sigma_residual_accel: float | None = 10.0
-    sigma_contact_speed: float | None = 0.2
-    contact_release: tuple[float, float] = (1.0, 2.0)
-    prior_rate: float | None = 30.0
-    chunk_frames: int = 400
-    chunk_overlap: int = 40
 
 
 @dataclass(frozen=True)
@@ -129,29 +87,14 @@ class BodyFit:
         return self.prior.mean_stature if self.height is None else self.height
 
 
-def _difference_rows(n: int, width: int, offset: int, weight: NDArray, order: int):
-    """COO entries of the rows w_c * (finite difference of ``order``) of x_j[c], j = order..n-1."""
-    coeffs = {1: (1.0, -1.0), 2: (1.0, -2.0, 1.0)}[order]
-    j = np.arange(order, n)
-    c = np.arange(width)
-    row = ((j - order)[:, None] * width + c).reshape(-1)
-    rows, cols, vals = [], [], []
-    for k, a in enumerate(coeffs):
-        rows.append(row)
-        cols.append((offset + (j - k)[:, None] * width + c).reshape(-1))
-        vals.append(np.tile(a * weight, len(j)))
-    return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals), len(j) * width
-
-
-def noise_scales(terms: Sequence, frames: NDArray, pos: NDArray, floor: float) -> list[float]:
-    """Per term, 1 / max(RMS of its whitened residuals at ``pos``, floor): the factor that
-    makes its residuals unit-variance. Residuals without an observation (a term's
-    ``observed`` mask, when it has one) are left out of the RMS."""
+def noise_scales(terms: Sequence[ObservationTerm], frames: NDArray, body, floor: float) -> list[float]:
+    """Per term, 1 / max(RMS of its whitened residuals at the posed ``body``, floor): the factor
+    that makes its residuals unit-variance. Residuals without an observation (the term's
+    ``observed`` mask) are left out of the RMS."""
     scales = []
     for term in terms:
-        r, _ = term.residuals(frames, pos, None)
-        mask = term.observed(frames) if hasattr(term, "observed") else np.ones(r.shape, bool)
-        r = r[mask & np.isfinite(r)]
+        r, _ = term.residuals(frames, body)
+        r = r[term.observed(frames) & np.isfinite(r)]
         rms = float(np.sqrt(np.mean(r**2))) if r.size else 1.0
         scales.append(1.0 / max(rms, floor))
     return scales
@@ -209,74 +152,34 @@ def sequence_energy(
     # The style's random walk is a continuous-time prior already, and the global style's one
     # prior is not per frame: those keep their weight.
     tw = np.sqrt(o.prior_rate / fps) if o.prior_rate else 1.0
-    entries: list[tuple[NDArray, NDArray, NDArray, int]] = []
-    rhs: list[NDArray] = []
-
-    def add(entry, b: NDArray | None = None, per_frame: bool = True) -> None:
-        r_, c_, v_, count = entry
-        scale = tw if per_frame else 1.0
-        entries.append((r_, c_, v_ * scale, count))
-        rhs.append(np.zeros(count) if b is None else b * scale)
-
-    w_mu, w_g, _ = tracker.frame_weights(fps)
-    w_g = w_g.copy()
-    w_g[:3] = fps**2 / o.sigma_root_accel
-    add(_difference_rows(n, 1, o_mu, np.array([w_mu]), 2))
-    add(_difference_rows(n, 6, o_g, w_g, 2))
-    sd_alpha = np.sqrt(o.style_prior) / tracker._sd_alpha
+    weights = tracker.weights(fps).with_root_accel(o.sigma_root_accel, fps)
+    sd_alpha = np.sqrt(o.style_prior) / weights.style_sd
+    lin = LinearPrior(n_state)
+    lin.difference(n, 1, o_mu, weights.mu, 2, scale=tw)
+    lin.difference(n, 6, o_g, weights.g, 2, scale=tw)
     if o.global_style:
-        add((np.arange(m), np.arange(m), sd_alpha, m), per_frame=False)
+        lin.diagonal(np.arange(m), sd_alpha)
     else:
-        add(_difference_rows(n, m, 0, np.full(m, np.sqrt(fps) / o.sigma_alpha_rate), 1), per_frame=False)
-        add((np.arange(n * m), np.arange(n * m), np.tile(sd_alpha, n), n * m))
-    if tracker.model.cyclic and to.cadence_prior > 0:
-        rate, sd_rate = tracker._cadence(fps)
-        w = np.sqrt(to.cadence_prior) / sd_rate
+        lin.difference(n, m, 0, np.sqrt(fps) / o.sigma_alpha_rate, 1)
+        lin.diagonal(np.arange(n * m), np.tile(sd_alpha, n), scale=tw)
+    if weights.cadence > 0:
         if activity is None:
-            activity = tracker.limb_activity(terms, len(start.mu), fps)
-        add(_difference_rows(n, 1, o_mu, np.array([w]), 1), w * rate * activity[first + 1 : last])
+            activity = _activity(tracker, terms, start)
+        lin.difference(n, 1, o_mu, weights.cadence, 1, target=weights.cadence_rate * activity[first:last], scale=tw)
     if use_delta:
         assert o.residual_sd is not None
-        add((np.arange(n * d), o_d + np.arange(n * d), np.full(n * d, 1.0 / o.residual_sd), n * d))
+        lin.diagonal(o_d + np.arange(n * d), 1.0 / o.residual_sd, scale=tw)
         if o.sigma_residual_accel is not None:
-            add(_difference_rows(n, d, o_d, np.full(d, fps**2 / o.sigma_residual_accel), 2))
+            lin.difference(n, d, o_d, fps**2 / o.sigma_residual_accel, 2, scale=tw)
     if body is not None:
-        # proportions offsets / height ~ N(prior); near symmetry; the stature is a residual
-        h = body.stature
-        bw = np.sqrt(fps / body.prior_rate) if body.prior_rate else 1.0
-        whiten = body.prior.whitening() * bw
-        cols_s = o_s + np.arange(n_shape)
-        add((np.repeat(np.arange(n_shape), n_shape), np.tile(cols_s, n_shape), (whiten / h).reshape(-1), n_shape),
-            whiten @ body.prior.mean[1:].reshape(-1), per_frame=False)  # fmt: skip
-        names = tracker.skel.names
-        if body.sd_symmetry is not None:
-            pairs = [(j, names.index("r_" + nm[2:])) for j, nm in enumerate(names) if nm.startswith("l_")]
-            # (o_l - mirror(o_r)) / sd, mirror = x -> -x
-            left = np.array([3 * (j - 1) + c for j, _ in pairs for c in range(3)])
-            right = np.array([3 * (k - 1) + c for _, k in pairs for c in range(3)])
-            sign = np.tile([1.0, -1.0, -1.0], len(pairs))
-            rows_ = np.arange(len(left))
-            add((np.concatenate([rows_, rows_]), o_s + np.concatenate([left, right]),
-                 bw * np.concatenate([np.ones(len(left)), sign]) / body.sd_symmetry, len(left)), per_frame=False)  # fmt: skip
-        if body.sd_midline is not None:
-            mid = [j for j, nm in enumerate(names) if j > 0 and nm[:2] not in ("l_", "r_")]
-            add((np.arange(len(mid)), o_s + np.array([3 * (j - 1) for j in mid]),
-                 np.full(len(mid), bw / body.sd_midline), len(mid)), per_frame=False)  # fmt: skip
+        _body_prior(lin, body, tracker.skel, o_s, fps)
     if anchor > 0:
         held = np.concatenate(
             [np.arange(0 if o.global_style else m * anchor), o_mu + np.arange(anchor), o_g + np.arange(6 * anchor)]
             + ([o_d + np.arange(d * anchor)] if use_delta else [])
         ).astype(int)  # fmt: skip
-        add((np.arange(len(held)), held, np.full(len(held), ANCHOR_WEIGHT), len(held)), ANCHOR_WEIGHT * s0[held],
-            per_frame=False)  # fmt: skip
-    rows, cols, vals, offset = [], [], [], 0
-    for r_, c_, v_, count in entries:
-        rows.append(r_ + offset)
-        cols.append(c_)
-        vals.append(v_)
-        offset += count
-    prior = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(offset, n_state))
-    prior_b = np.concatenate(rhs)
+        lin.diagonal(held, ANCHOR_WEIGHT, s0[held])
+    prior, prior_b = lin.sparse()
 
     if scales is None:
         scales = whole_sequence_scales(tracker, terms, start, o)
@@ -307,10 +210,7 @@ def sequence_energy(
     n_pose = 6 + d
 
     def chain(jp: NDArray, pe) -> NDArray:
-        """Per-frame derivatives (n, R, 6 + D) w.r.t. the pose -> w.r.t. the frame's state (n, R, P)."""
-        jt = jp[..., 6:n_pose]
-        parts = [jt @ pe.d_alpha, np.einsum("fnd,fd->fn", jt, pe.d_mu)[..., None], jp[..., :6]]
-        return np.concatenate(parts + ([jt] if use_delta else []), axis=-1)
+        return frame_state_jacobian(jp, pe, residual=use_delta)
 
     # a planted foot does not slide: sqrt(p) * (x_t - x_{t-1}) / (sigma dt), p = the model's
     # contact probability at the start's phases (held fixed during the solve)
@@ -331,20 +231,17 @@ def sequence_energy(
     def residuals(s: NDArray, with_jac: bool):
         _, _, g, pe, angles = unpack(s)
         skel = skeleton(s)
-        if with_jac and body is not None:  # the terms see the offsets' derivatives as extra pose columns
-            pos, glob, jac = forward_with_frames_and_jacobian(skel, g[:, :3], g[:, 3:], angles)
-            jac = np.concatenate([jac, offset_jacobian(skel, glob)], axis=-1)
-        elif with_jac:
-            pos, jac = forward_with_jacobian(skel, g[:, :3], g[:, 3:], angles)
-        else:
-            pos, jac = forward(skel, g[:, :3], g[:, 3:], angles), None
+        # with a body to estimate, the offsets' derivatives are the posed body's last columns
+        posed = pose_body(skel, g[:, :3], g[:, 3:], angles, with_jacobian=with_jac, with_offsets=body is not None)
+        pos, jac = posed.positions, posed.jacobian
         res = [prior @ s - prior_b]
         blocks: list[tuple] = []
         for term, scale in zip(terms, scales, strict=True):
-            r, jp = term.residuals(frames, pos, jac)
+            r, jp = term.residuals(frames, posed)
             c = ratio * scale
             res.append(c * r.reshape(-1))
             if with_jac:
+                assert jp is not None
                 blocks.append(("frame", c * chain(jp, pe)) + ((c * jp[..., n_pose:],) if body is not None else ()))
         if contact is not None:
             pts, w = contact
@@ -371,6 +268,38 @@ def sequence_energy(
     return SequenceEnergy(residuals, s0, unpack, slice(o_mu, o_g), skeleton)
 
 
+def _body_prior(lin: LinearPrior, body: BodyFit, skel, o_s: int, fps: float) -> None:
+    """The body's prior rows over the offsets at ``o_s``: proportions (offsets / height) about
+    the prior's mean, near left-right symmetry, the spine's sideways offsets near zero."""
+    n_shape = 3 * (skel.n_joints - 1)
+    h = body.stature
+    bw = np.sqrt(fps / body.prior_rate) if body.prior_rate else 1.0
+    whiten = body.prior.whitening() * bw
+    cols_s = o_s + np.arange(n_shape)
+    lin.add(np.repeat(np.arange(n_shape), n_shape), np.tile(cols_s, n_shape), (whiten / h).reshape(-1), n_shape,
+            whiten @ body.prior.mean[1:].reshape(-1))  # fmt: skip
+    names = skel.names
+    if body.sd_symmetry is not None:
+        pairs = [(j, names.index("r_" + nm[2:])) for j, nm in enumerate(names) if nm.startswith("l_")]
+        # (o_l - mirror(o_r)) / sd, mirror = x -> -x
+        left = np.array([3 * (j - 1) + c for j, _ in pairs for c in range(3)])
+        right = np.array([3 * (k - 1) + c for _, k in pairs for c in range(3)])
+        sign = np.tile([1.0, -1.0, -1.0], len(pairs))
+        rows = np.arange(len(left))
+        lin.add(np.concatenate([rows, rows]), o_s + np.concatenate([left, right]),
+                bw * np.concatenate([np.ones(len(left)), sign]) / body.sd_symmetry, len(left))  # fmt: skip
+    if body.sd_midline is not None:
+        mid = [j for j, nm in enumerate(names) if j > 0 and nm[:2] not in ("l_", "r_")]
+        lin.diagonal(o_s + np.array([3 * (j - 1) for j in mid]), bw / body.sd_midline)
+
+
+def _activity(tracker: Tracker, terms: Sequence[ObservationTerm], start: TrackResult) -> NDArray:
+    """The legs' activity: the tracker's (kept on its result), or read off the terms."""
+    if start.activity is not None and len(start.activity) == len(start.mu):
+        return start.activity
+    return tracker.limb_activity(terms, len(start.mu), start.fps)
+
+
 def contact_gate(tracker: Tracker, terms: Sequence, start: TrackResult, options: RefineOptions) -> NDArray:
     """(T, 4) in [0, 1]: 1 where the observations allow a foot point to be planted, falling to 0
     as its observed speed (:func:`cues.foot_speed`, at the depths of ``start``) rises through
@@ -385,8 +314,8 @@ def whole_sequence_scales(tracker: Tracker, terms: Sequence, start: TrackResult,
     """Each term's noise scale (see :func:`noise_scales`) at the start, over all its frames."""
     if not options.estimate_noise:
         return [1.0] * len(terms)
-    pos = forward(tracker.skel, start.g[:, :3], start.g[:, 3:], start.angles)
-    return noise_scales(terms, np.arange(len(start.mu)), pos, options.noise_floor)
+    body = pose_body(tracker.skel, start.g[:, :3], start.g[:, 3:], start.angles)
+    return noise_scales(terms, np.arange(len(start.mu)), body, options.noise_floor)
 
 
 def refine(
@@ -416,7 +345,7 @@ def refine(
         joints = forward(est, start.g[:, :3], start.g[:, 3:], start.angles)
         return refine(tracker.with_skeleton(est), terms, replace(start, skeleton=est, joints3d=joints), o,
                       progress=progress)  # fmt: skip
-    activity = tracker.limb_activity(terms, n, start.fps) if tracker.model.cyclic else None
+    activity = _activity(tracker, terms, start) if tracker.model.cyclic else None
     current = start
     rounds = max(1, o.noise_rounds) if o.estimate_noise else 1
     for k in range(rounds):

@@ -37,7 +37,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from .refine import RefineOptions
+from ..kinematics import pose_body
+from .options import RefineOptions
 from .window import Tracker, TrackResult
 
 SCORES = ("style", "phase", "residual", "angles", "restarts")
@@ -112,7 +113,7 @@ def style_score(tracker: Tracker, alpha: NDArray) -> NDArray:
     """Wilson-Hilferty normal deviate of each frame's squared Mahalanobis distance under the
     PPCA prior (chi-square with m dofs): about N(0, 1) for styles drawn from the prior."""
     m = alpha.shape[1]
-    d2 = np.sum((alpha / tracker._sd_alpha[:m]) ** 2, axis=1)
+    d2 = np.sum((alpha / tracker.style_sd[:m]) ** 2, axis=1)
     v = 2.0 / (9.0 * m)
     return ((d2 / m) ** (1.0 / 3.0) - (1.0 - v)) / np.sqrt(v)
 
@@ -123,7 +124,7 @@ def phase_score(tracker: Tracker, mu: NDArray, activity: NDArray, fps: float, se
     n = len(mu)
     if not tracker.model.cyclic or n < 2:
         return np.zeros(n)
-    rate = tracker._cadence(fps)[0]
+    rate = tracker.cadence(fps)[0]
     h = _span(fps, seconds)
     t = np.arange(n)
     lo, hi = np.maximum(t - h, 0), np.minimum(t + h, n - 1)
@@ -141,10 +142,10 @@ def residual_score(terms: Sequence, result: TrackResult, floor: float) -> NDArra
     n = len(result.mu)
     frames = np.arange(n)
     out = np.full(n, np.nan)
+    body = pose_body(result.skeleton, result.g[:, :3], result.g[:, 3:], result.angles)
     for term in terms:
-        r, _ = term.residuals(frames, result.joints3d, None)
-        mask = term.observed(frames) if hasattr(term, "observed") else np.ones(r.shape, bool)
-        mask = mask & np.isfinite(r)
+        r, _ = term.residuals(frames, body)
+        mask = term.observed(frames) & np.isfinite(r)
         count = mask.sum(axis=1)
         ss = (np.where(mask, r, 0.0) ** 2).sum(axis=1)
         rms = np.where(count > 0, np.sqrt(ss / np.maximum(count, 1)), np.nan)
@@ -178,7 +179,12 @@ def frame_scores(
     """The five per-frame scores of a tracked (and usually refined) sequence (module notes)."""
     o = refinement or RefineOptions()
     n = len(result.mu)
-    activity = tracker.limb_activity(terms, n, result.fps) if tracker.model.cyclic else np.ones(n)
+    if not tracker.model.cyclic:
+        activity = np.ones(n)
+    elif result.activity is not None and len(result.activity) == n:
+        activity = result.activity
+    else:
+        activity = tracker.limb_activity(terms, n, result.fps)
     # a result on the model (no residual) scores 0 whatever the sd; the default's keeps the unit
     sd = o.residual_sd if o.residual_sd is not None else float(RefineOptions.residual_sd or 0.05)
     return {

@@ -1,10 +1,12 @@
 """The sliding-window tracker (section 4): style, per-frame phase and global pose by LM.
 
-At time t the unknowns are S_t = [alpha, mu_t..mu_{t+f-1}, g_t..g_{t+f-1}] (eq. 7) and the
-energy is F_t = F_obs + F_g + F_mu + F_alpha (eqs. 9-10); the estimates of t-1 and t-2 are
-held fixed in the second-difference priors. Phase is kept unwrapped (a real number that
-grows by one per cycle) and read mod 1 by cyclic models, so the mu prior needs no special
-case at the wrap. After solving, frame t's estimate is committed and the window slides.
+At time t the unknowns are S_t = [alpha, mu_t..mu_{t+f-1}, g_t..g_{t+f-1}] (eq. 7, see
+:class:`~eigenmotion.tracking.layout.WindowLayout`) and the energy is
+F_t = F_obs + F_g + F_mu + F_alpha (eqs. 9-10, :class:`~eigenmotion.tracking.energy.WindowEnergy`);
+the estimates of t-1 and t-2 are held fixed in the second-difference priors. Phase is kept
+unwrapped (a real number that grows by one per cycle) and read mod 1 by cyclic models, so the
+mu prior needs no special case at the wrap. After solving, frame t's estimate is committed and
+the window slides.
 """
 
 from __future__ import annotations
@@ -16,14 +18,17 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from ..kinematics import forward, forward_with_jacobian
+from ..kinematics import forward
 from ..models import MotionModel
 from ..motion import Motion
 from ..skeleton import Skeleton
 from . import cues
-from .fused import projection_window
-from .lm import LMOptions, levenberg_marquardt
-from .terms import JointProjectionTerm
+from .energy import WindowEnergy
+from .layout import WindowLayout
+from .lm import LMOptions, LMResult, levenberg_marquardt
+from .options import TrackerOptions
+from .priors import PriorWeights, cadence, window_prior
+from .protocol import ObservationTerm, SeenByCameras
 
 
 def joint_positions(skel: Skeleton, g: NDArray, angles: NDArray, chunk: int = 4096) -> NDArray:
@@ -36,56 +41,24 @@ def joint_positions(skel: Skeleton, g: NDArray, angles: NDArray, chunk: int = 40
     return out
 
 
-@dataclass(frozen=True)
-class TrackerOptions:
-    """Window size, iteration count and the prior weights of eq. 10, as standard deviations.
-
-    The smoothness priors are stated in physical units so that they mean the same at any
-    frame rate: ``sigma_*_accel`` are the expected accelerations of the root position (m/s^2),
-    root angles (rad/s^2) and phase (1/s^2) — a second difference over frames of length dt is
-    ``accel * dt^2`` — and ``sigma_alpha_rate`` is the random-walk rate of the style (per
-    sqrt(s)), so that its change between consecutive windows has sd ``rate * sqrt(dt)``.
-    ``components`` is how many of the model's eigen-motions the tracker uses (None: the model's
-    m, chosen by Q(m) >= 0.9); more than m fit held-out styles better, with the PPCA prior
-    keeping the extra coefficients small. The weights are the inverse variances. ``style_prior`` adds the PPCA prior on alpha (in
-    units of its standard deviations). ``cadence_prior`` (cyclic models) pulls the phase rate
-    towards the training cycles' mean rate, in units of their spread (floored at 20 %); it
-    keeps the first windows, which have no history yet, from settling on a half- or
-    double-speed phase. ``obs_weight_ratio`` scales the observation weights against all priors
-    (the paper's w_type / w_s). ``max_rate`` (Hz; None: every frame) is the highest frame
-    rate the window runs at: faster sequences are tracked on every k-th frame,
-    k = floor(fps / max_rate), and the result interpolated to every frame (the whole-sequence
-    refinement then fits every frame). The settings were chosen at 30 frames/s, and a
-    three-frame window at 120 frames/s spans only 1/40 s of motion.
-    """
-
-    window: int = 3
-    iterations: int = 10
-    components: int | None = 24
-    sigma_root_accel: float = 72.0
-    sigma_rot_accel: float = 144.0
-    sigma_mu_accel: float = 4.0
-    sigma_alpha_rate: float = 0.5
-    style_prior: float = 1.0
-    cadence_prior: float = 5.0
-    obs_weight_ratio: float = 1.0
-    divergence_factor: float = 20.0
-    research_s: float = 0.25
-    init_phases: int = 12
-    init_headings: int = 8
-    max_style_sd: float = 6.0
-    max_rate: float | None = 30.0
-
-
-@dataclass
+@dataclass(frozen=True, eq=False)
 class TrackResult:
     """What the tracker found, frame by frame.
 
     Attributes
     ----------
-    alpha : (T, m) style per frame; mu : (T,) unwrapped phase; g : (T, 6) root pose;
-    angles : (T, D); joints3d : (T, J, 3); cost : (T,) final window cost when the frame was
-    committed; iterations : (T,); reinitialised : frames where a diverged window was restarted.
+    alpha : (T, m) style per frame
+    mu : (T,) unwrapped phase
+    g : (T, 6) root pose (translation, m; Euler angles, rad)
+    angles : (T, D) joint angles, rad
+    joints3d : (T, J, 3) world joint positions, m
+    cost : (T,) final window cost when the frame was committed
+    iterations : (T,) LM iterations of that window
+    skeleton : the body tracked
+    fps : frames per second
+    reinitialised : frames where a diverged window was restarted
+    activity : (T,) the legs' activity the observations showed (see :func:`cues.limb_activity`),
+        or None; the refinement and the trust scores reuse it
     """
 
     alpha: NDArray
@@ -97,7 +70,15 @@ class TrackResult:
     iterations: NDArray
     skeleton: Skeleton
     fps: float
-    reinitialised: list[int] = field(default_factory=list)
+    reinitialised: tuple[int, ...] = ()
+    activity: NDArray | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "reinitialised", tuple(int(t) for t in self.reinitialised))
+
+    @property
+    def n_frames(self) -> int:
+        return len(self.mu)
 
     def motion(self) -> Motion:
         return Motion(self.skeleton, self.g[:, :3], self.g[:, 3:], self.angles, fps=self.fps, source="tracked")
@@ -106,8 +87,38 @@ class TrackResult:
 INIT_COMPONENTS = 5  # eigen-motions used by the start search (it starts from the mean style)
 
 
+@dataclass
+class _Run:
+    """One track's bookkeeping: its inputs, what has been committed, and the state of the
+    divergence checks."""
+
+    terms: Sequence[ObservationTerm]
+    n_frames: int
+    fps: float
+    mu_guess: NDArray  # (T,) the start's phases
+    g_guess: NDArray  # (T, 6) the start's root poses
+    activity: NDArray  # (T,) leg activity
+    style: NDArray  # (m,) the current style
+    alpha: NDArray  # (T, m) committed per frame ...
+    mu: NDArray
+    g: NDArray
+    cost: NDArray
+    iterations: NDArray
+    reinitialised: list[int] = field(default_factory=list)
+    s_prev: NDArray | None = None  # the previous window's solution
+    alpha_hat: NDArray | None = None  # the previous window's style
+    recent: list[float] = field(default_factory=list)  # recent per-frame costs
+    last_search: int = -(10**9)  # frame of the last fresh search
+    history_from: int = 0  # first committed frame the priors may lean on
+
+    def history(self, t: int) -> tuple[NDArray, NDArray]:
+        """The (up to two) committed frames before t the window's priors lean on."""
+        h = slice(max(self.history_from, t - 2), t)
+        return self.mu[h], self.g[h]
+
+
 class Tracker:
-    """Sliding-window LM tracker of a :class:`MotionModel` against composable terms."""
+    """Sliding-window LM tracker of a :class:`MotionModel` against observation terms."""
 
     def __init__(
         self, model: MotionModel, skeleton: Skeleton | None = None, options: TrackerOptions = TrackerOptions()
@@ -125,8 +136,6 @@ class Tracker:
             raise ValueError("skeleton and model have different joint-angle counts")
         self.opt = options
         self.m = model.n_components
-        lam = model.pca.eigenvalues_[: self.m]
-        self._sd_alpha = np.sqrt(lam)
 
     def with_skeleton(self, skeleton: Skeleton) -> Tracker:
         """The same tracker (model, options) for a body with other rest offsets."""
@@ -138,236 +147,122 @@ class Tracker:
         other.skel = skeleton
         return other
 
-    # ---------------------------------------------------------------- pieces
-    def _pose(self, mu: NDArray, alpha: NDArray, g: NDArray, with_jac: bool):
-        pe = self.model.pose(mu, alpha)
-        if with_jac:
-            pos, jac = forward_with_jacobian(self.skel, g[:, :3], g[:, 3:], pe.pose)
-            return pe, pos, jac
-        return pe, forward(self.skel, g[:, :3], g[:, 3:], pe.pose), None
+    # ---------------------------------------------------------------- the energy
+    @property
+    def style_sd(self) -> NDArray:
+        """(m,) the prior standard deviations of the style, sqrt(lambda_i)."""
+        return np.sqrt(self.model.pca.eigenvalues_[: self.m])
 
-    def frame_weights(self, fps: float) -> tuple[float, NDArray, float]:
-        """Square-root prior weights per frame at ``fps``: phase, root pose (6,), style change."""
-        o = self.opt
-        dt2 = 1.0 / fps**2
-        w_mu = 1.0 / (o.sigma_mu_accel * dt2)
-        w_g = np.array([1.0 / (o.sigma_root_accel * dt2)] * 3 + [1.0 / (o.sigma_rot_accel * dt2)] * 3)
-        return w_mu, w_g, 1.0 / (o.sigma_alpha_rate / np.sqrt(fps))
+    def weights(self, fps: float) -> PriorWeights:
+        """The square-root weights of eq. 10's priors at ``fps``."""
+        return PriorWeights.of(self.model, self.opt, fps, self.m)
 
-    def _priors(
-        self, f: int, prev_mu: NDArray, prev_g: NDArray, alpha_hat: NDArray | None, fps: float,
-        activity: NDArray | None = None,
-    ):  # fmt: skip
-        """Linear prior residuals A s - b over the window state s = [alpha, mu (f), g (6f)]."""
-        m = self.m
-        n_state = m + f + 6 * f
-        rows: list[NDArray] = []
-        rhs: list = []
-        w_mu, w_g, w_alpha = self.frame_weights(fps)
-        hist_mu = list(prev_mu)
-        hist_g = list(prev_g)
-        for j in range(f):
-            # second difference x_j - 2 x_{j-1} + x_{j-2}; earlier frames may be fixed history
-            coeffs = [(j, 1.0), (j - 1, -2.0), (j - 2, 1.0)]
-            if any(k < -len(hist_mu) for k, _ in coeffs):
-                continue
-            a_mu = np.zeros(n_state)
-            b_mu = 0.0
-            a_g = np.zeros((6, n_state))
-            b_g = np.zeros(6)
-            for k, c in coeffs:
-                if k >= 0:
-                    a_mu[m + k] = c * w_mu
-                    a_g[:, m + f + 6 * k : m + f + 6 * k + 6] = np.diag(c * w_g)
-                else:
-                    b_mu -= c * w_mu * hist_mu[k]
-                    b_g -= c * w_g * hist_g[k]
-            rows.append(a_mu[None])
-            rhs.append([b_mu])
-            rows.append(a_g)
-            rhs.append(b_g)
-        if self.model.cyclic and self.opt.cadence_prior > 0:
-            rate, sd = self._cadence(fps)
-            w = np.sqrt(self.opt.cadence_prior) / sd
-            for j in range(f):
-                # (mu_j - mu_{j-1} - rate * activity_j) / sd, the previous phase possibly fixed history
-                a = np.zeros(n_state)
-                a[m + j] = w
-                b = w * rate * (1.0 if activity is None else float(activity[j]))
-                if j >= 1:
-                    a[m + j - 1] = -w
-                elif len(hist_mu):
-                    b += w * hist_mu[-1]
-                else:
-                    continue
-                rows.append(a[None])
-                rhs.append([b])
-        a_alpha = np.zeros((m, n_state))
-        a_alpha[:, :m] = np.eye(m) * np.sqrt(self.opt.style_prior) / self._sd_alpha
-        rows.append(a_alpha)
-        rhs.append(np.zeros(m))
-        if alpha_hat is not None:
-            a = np.zeros((m, n_state))
-            a[:, :m] = np.eye(m) * w_alpha
-            rows.append(a)
-            rhs.append(alpha_hat * w_alpha)
-        return np.concatenate(rows), np.concatenate([np.atleast_1d(np.asarray(r, float)) for r in rhs])
+    def cadence(self, fps: float) -> tuple[float, float]:
+        """Mean phase advance per frame of the training cycles and its spread (>= 20 %)."""
+        return cadence(self.model, fps)
 
-    def _window_fun(self, terms, frames: NDArray, prior_a: NDArray, prior_b: NDArray, fused: bool = True):
-        m, f = self.m, len(frames)
-        n_state = m + f + 6 * f
-        ratio = np.sqrt(self.opt.obs_weight_ratio)
-        if (
-            fused
-            and len(terms) == 1
-            and type(terms[0]) is JointProjectionTerm
-            and terms[0].huber_px is None
-            and not terms[0].camera.distorted
-        ):
-            return self._fused_fun(terms[0], frames, prior_a, prior_b, ratio)
-
-        def fun(s: NDArray, with_jac: bool):
-            alpha, mu, g = s[:m], s[m : m + f], s[m + f :].reshape(f, 6)
-            pe, pos, jac = self._pose(mu, alpha, g, with_jac)
-            res = [prior_a @ s - prior_b]
-            jacs = [prior_a]
-            for term in terms:
-                r, jp = term.residuals(frames, pos, jac)
-                res.append(ratio * r.reshape(-1))
-                if with_jac:
-                    n_r = r.shape[1]
-                    full = np.zeros((f, n_r, n_state))
-                    jt = jp[..., 6:]  # d r / d theta, (f, n, D)
-                    full[:, :, :m] = jt @ pe.d_alpha
-                    full[np.arange(f), :, m + np.arange(f)] = np.einsum("fnd,fd->fn", jt, pe.d_mu)
-                    for j in range(f):
-                        full[j, :, m + f + 6 * j : m + f + 6 * j + 6] = jp[j, :, :6]
-                    jacs.append(ratio * full.reshape(-1, n_state))
-            r_all = np.concatenate(res)
-            return r_all, (np.concatenate(jacs) if with_jac else None)
-
-        return fun
-
-    def _fused_fun(self, term: JointProjectionTerm, frames: NDArray, prior_a: NDArray, prior_b: NDArray, ratio: float):
-        m, f = self.m, len(frames)
-        n_state = m + f + 6 * f
-        n_obs = 2 * f * len(term.joints)
-        arrays = self.skel.kernel_arrays()
-        cam = term.camera
-        target = np.ascontiguousarray(term._target[frames])
-        sw = np.ascontiguousarray(term._sqrt_w[frames] * ratio)
-        joints = np.ascontiguousarray(term.joints, dtype=np.int64)
-        basis = self.model.pca._basis
-        cyclic = self.model.cyclic
-        n_prior = len(prior_a)
-
-        def fun(s: NDArray, with_jac: bool):
-            r = np.empty(n_prior + n_obs)
-            r[:n_prior] = prior_a @ s - prior_b
-            jac = np.empty((n_prior + n_obs, n_state)) if with_jac else np.empty((1, 1))
-            projection_window(basis, cyclic, *arrays, cam.K, cam.R_cam_world, cam.t_cam_world, target, sw, joints,
-                              s, m, f, with_jac, r[n_prior:], jac[n_prior:] if with_jac else jac)  # type: ignore[call-arg]  # fmt: skip
-            if not with_jac:
-                return r, None
-            jac[:n_prior] = prior_a
-            return r, jac
-
-        return fun
+    def window_energy(
+        self, terms: Sequence[ObservationTerm], frames: NDArray, fps: float, history_mu: NDArray | None = None,
+        history_g: NDArray | None = None, alpha_hat: NDArray | None = None, activity: NDArray | None = None,
+        compiled: bool = True,
+    ) -> WindowEnergy:  # fmt: skip
+        """F_t over ``frames`` (see :class:`WindowEnergy`), its priors leaning on the committed
+        ``history_mu`` (h,) / ``history_g`` (h, 6) (h <= 2; none by default) and the previous
+        window's style ``alpha_hat``; ``activity`` (f,) scales the cadence prior."""
+        layout = WindowLayout(self.m, len(frames))
+        hist_mu = np.zeros(0) if history_mu is None else history_mu
+        hist_g = np.zeros((0, 6)) if history_g is None else history_g
+        prior = window_prior(self.weights(fps), layout, hist_mu, hist_g, alpha_hat, activity)
+        return WindowEnergy(self.model, self.skel, terms, frames, prior, self.opt.obs_weight_ratio, compiled)
 
     # ------------------------------------------------------------ public API
     def track(
         self,
-        terms: Sequence,
+        terms: Sequence[ObservationTerm],
         n_frames: int,
         fps: float,
         mu0: NDArray | None = None,
         g0: NDArray | None = None,
         alpha0: NDArray | None = None,
         progress: Callable[[int, int], None] | None = None,
+        activity: NDArray | None = None,
     ) -> TrackResult:
         """Track ``n_frames`` frames taken at ``fps``.
 
         Parameters
         ----------
-        terms : sequence of observation terms
+        terms : observation terms, each holding at least ``n_frames`` frames
         mu0 : (T,) initial phases, optional (automatic when omitted: see :meth:`initialise`)
         g0 : (6,) or (T, 6) initial root pose, optional (automatic when omitted)
         alpha0 : (m,) initial style (default 0, the mean motion)
+        activity : (T,) the legs' activity (computed from the terms when omitted)
         """
+        _check_terms(terms, n_frames)
         o = self.opt
         k = int(fps // o.max_rate) if o.max_rate else 1
         if k > 1 and -(-n_frames // k) >= 3:
-            return self._track_every(k, terms, n_frames, fps, mu0, g0, alpha0, progress)
-        f_max = max(1, o.window)
-        alpha = np.zeros(self.m) if alpha0 is None else np.asarray(alpha0, float).copy()
+            return self._track_every(k, terms, n_frames, fps, mu0, g0, alpha0, progress, activity)
         if mu0 is None or g0 is None:
             mu_init, g_init = self.initialise(terms, n_frames, fps)
             mu0 = mu_init if mu0 is None else mu0
             g0 = g_init if g0 is None else g0
-        mu_guess = np.asarray(mu0, float)
-        g_guess = np.broadcast_to(np.asarray(g0, float), (n_frames, 6)).copy()
-        activity = self.limb_activity(terms, n_frames, fps)
-        out_alpha = np.zeros((n_frames, self.m))
-        out_mu = np.zeros(n_frames)
-        out_g = np.zeros((n_frames, 6))
-        cost = np.zeros(n_frames)
-        iters = np.zeros(n_frames, int)
-        reinit: list[int] = []
-        s_prev: NDArray | None = None
-        alpha_hat: NDArray | None = None
+        run = _Run(
+            terms, n_frames, fps, np.asarray(mu0, float), np.broadcast_to(np.asarray(g0, float), (n_frames, 6)).copy(),
+            self.limb_activity(terms, n_frames, fps) if activity is None else np.asarray(activity, float),
+            np.zeros(self.m) if alpha0 is None else np.asarray(alpha0, float).copy(),
+            np.zeros((n_frames, self.m)), np.zeros(n_frames), np.zeros((n_frames, 6)), np.zeros(n_frames),
+            np.zeros(n_frames, int),
+        )  # fmt: skip
         lm_opt = LMOptions(max_iterations=o.iterations)
-        recent: list[float] = []
-        last_search = -(10**9)
-        hist_from = 0  # first frame of the committed history the priors may lean on
         for t in range(n_frames):
-            f = min(f_max, n_frames - t)
+            f = min(max(1, o.window), n_frames - t)
             frames = np.arange(t, t + f)
-            if s_prev is None:
-                mu = mu_guess[frames].copy()
-                g = g_guess[frames].copy()
-            else:
-                mu, g = self._shift(s_prev, f)
-                if not self.model.cyclic:
-                    # acyclic: the new frame advances at the initial guess's rate (key postures),
-                    # so that a clamped, stationary phase before the swing can start moving
-                    mu[-1] = mu[-2] + (mu_guess[t + f - 1] - mu_guess[t + f - 2]) if f > 1 else mu[-1]
-            s0 = np.concatenate([alpha, mu, g.reshape(-1)])
-            hist = slice(max(hist_from, t - 2), t)
-            pa, pb = self._priors(f, out_mu[hist], out_g[hist], alpha_hat, fps, activity[frames])
-            fun = self._window_fun(terms, frames, pa, pb)
-            res = levenberg_marquardt(fun, s0, lm_opt)
-            per_frame = res.cost / f
-            stalled = self._stalled(out_mu[hist_from:t], activity[hist_from:t], fps)
-            if stalled or self._diverged(res.x, per_frame, recent, terms, frames):
-                reinit.append(t)
-                res, searched, fresh = self._recover(
-                    t, f, fun, res, recent, terms, frames, alpha, out_mu, out_g, g_guess, mu_guess, activity,
-                    n_frames, fps, may_search=t - last_search >= fps * o.research_s, stalled=stalled,
-                )  # fmt: skip
-                last_search = t if searched else last_search
-                if fresh:  # a fresh start: the committed history no longer constrains the priors
-                    hist_from, recent = t, []
-                per_frame = res.cost / f
-            s = res.x
-            if not self.model.cyclic:
-                # projected step: the acyclic phase lives in [0, 1], where psi has a gradient
-                s[self.m : self.m + f] = np.clip(s[self.m : self.m + f], 0.0, 1.0)
-            alpha = s[: self.m].copy()
-            alpha_hat = alpha.copy()
-            out_alpha[t] = alpha
-            out_mu[t] = s[self.m]
-            out_g[t] = s[self.m + f : self.m + f + 6]
-            cost[t] = per_frame
-            iters[t] = res.iterations
-            recent = ([*recent, per_frame])[-30:]
-            s_prev = s
+            energy = self.window_energy(terms, frames, fps, *run.history(t), run.alpha_hat, run.activity[frames])
+            res = levenberg_marquardt(energy, self._window_start(run, t, f), lm_opt)
+            stalled = self._stalled(run.mu[run.history_from : t], run.activity[run.history_from : t], fps)
+            if stalled or self.diverged(res.x, res.cost / f, run.recent, terms, frames):
+                res = self._recover(run, t, energy, res, stalled)
+            self._commit(run, t, f, res)
             if progress and (t % 25 == 0 or t == n_frames - 1):
                 progress(t + 1, n_frames)
-        angles = self.model.angles(out_mu, out_alpha)
-        joints = joint_positions(self.skel, out_g, angles)
-        return TrackResult(out_alpha, out_mu, out_g, angles, joints, cost, iters, self.skel, fps, reinit)
+        angles = self.model.angles(run.mu, run.alpha)
+        joints = joint_positions(self.skel, run.g, angles)
+        return TrackResult(run.alpha, run.mu, run.g, angles, joints, run.cost, run.iterations, self.skel, fps,
+                           tuple(run.reinitialised), run.activity)  # fmt: skip
 
-    def _track_every(self, k, terms, n_frames, fps, mu0, g0, alpha0, progress) -> TrackResult:
+    def _window_start(self, run: _Run, t: int, f: int) -> NDArray:
+        """The window's start: the previous window shifted by one frame (extrapolated), or the
+        initial guess for the first window."""
+        layout = WindowLayout(self.m, f)
+        if run.s_prev is None:
+            return layout.pack(run.style, run.mu_guess[t : t + f], run.g_guess[t : t + f])
+        mu, g = self._shift(run.s_prev, f)
+        if not self.model.cyclic and f > 1:
+            # acyclic: the new frame advances at the initial guess's rate (key postures), so
+            # that a clamped, stationary phase before the swing can start moving
+            mu[-1] = mu[-2] + (run.mu_guess[t + f - 1] - run.mu_guess[t + f - 2])
+        return layout.pack(run.style, mu, g)
+
+    def _commit(self, run: _Run, t: int, f: int, res: LMResult) -> None:
+        """Keep frame t of the window's solution and slide."""
+        layout = WindowLayout(self.m, f)
+        s = res.x.copy()
+        if not self.model.cyclic:
+            # projected step: the acyclic phase lives in [0, 1], where psi has a gradient
+            s[layout.mu] = np.clip(s[layout.mu], 0.0, 1.0)
+        alpha, mu, g = layout.unpack(s)
+        per_frame = res.cost / f
+        run.style = alpha.copy()
+        run.alpha_hat = alpha.copy()
+        run.alpha[t] = alpha
+        run.mu[t] = mu[0]
+        run.g[t] = g[0]
+        run.cost[t] = per_frame
+        run.iterations[t] = res.iterations
+        run.recent = [*run.recent, per_frame][-30:]
+        run.s_prev = s
+
+    def _track_every(self, k, terms, n_frames, fps, mu0, g0, alpha0, progress, activity) -> TrackResult:
         """Track every k-th frame at fps / k, then interpolate to every frame: phase, root pose
         and style linearly (extrapolated past the last tracked frame), poses from the model."""
         idx = np.arange(0, n_frames, k)
@@ -389,68 +284,62 @@ class Tracker:
         alpha, mu, g = interp(coarse.alpha), interp(coarse.mu), interp(coarse.g)
         angles = self.model.angles(mu, alpha)
         nearest = np.minimum(np.round(t).astype(int), len(idx) - 1)
+        if activity is None:
+            activity = self.limb_activity(terms, n_frames, fps)
         return TrackResult(alpha, mu, g, angles, joint_positions(self.skel, g, angles), coarse.cost[nearest],
-                           coarse.iterations[nearest], self.skel, fps, [int(i) * k for i in coarse.reinitialised])  # fmt: skip
+                           coarse.iterations[nearest], self.skel, fps, tuple(int(i) * k for i in coarse.reinitialised),
+                           np.asarray(activity, float))  # fmt: skip
 
-    def _recover(
-        self, t, f, fun, res, recent, terms, frames, alpha, out_mu, out_g, g_guess, mu_guess, activity,
-        n_frames, fps, may_search, stalled=False,
-    ):  # fmt: skip
+    def _recover(self, run: _Run, t: int, energy: WindowEnergy, res: LMResult, stalled: bool) -> LMResult:
         """A diverged window: restart from the last committed frame (expected cadence, style
         halved towards the mean); if still lost (or the phase has stalled), search phase and
         heading afresh around the last root position (at most every ``research_s``), on priors
-        without the committed history, which is what went wrong. Returns the best result,
-        whether it searched, and whether the search won (a fresh start)."""
-        o = self.opt
-        mu_last = out_mu[t - 1] if t > 0 else mu_guess[t]
-        base_mu = mu_last + (out_mu[t - 1] - out_mu[t - 2] if t > 1 else 0.0)
+        without the committed history, which is what went wrong. A fresh start that wins
+        forgets the committed history."""
+        o, fps = self.opt, run.fps
+        f = energy.layout.f
+        run.reinitialised.append(t)
+        mu_last = run.mu[t - 1] if t > 0 else run.mu_guess[t]
+        base_mu = mu_last + (run.mu[t - 1] - run.mu[t - 2] if t > 1 else 0.0)
         if self.model.cyclic:  # the expected cadence, not a possibly stalled history
-            rate = self._cadence(fps)[0] * float(activity[t])
+            rate = self.cadence(fps)[0] * float(run.activity[t])
         else:
-            rate = out_mu[t - 1] - out_mu[t - 2] if t > 1 else self._rate(n_frames, fps)
-        g_r = np.repeat(out_g[t - 1 : t] if t > 0 else g_guess[t : t + 1], f, axis=0)
-        s_r = np.concatenate([0.5 * alpha, base_mu + rate * np.arange(f), g_r.reshape(-1)])
-        res2 = levenberg_marquardt(fun, s_r, LMOptions(max_iterations=3 * o.iterations))
+            rate = run.mu[t - 1] - run.mu[t - 2] if t > 1 else self._rate(run.n_frames, fps)
+        g_r = np.repeat(run.g[t - 1 : t] if t > 0 else run.g_guess[t : t + 1], f, axis=0)
+        s_r = energy.layout.pack(0.5 * run.style, base_mu + rate * np.arange(f), g_r)
+        res2 = levenberg_marquardt(energy, s_r, LMOptions(max_iterations=3 * o.iterations))
         if res2.cost < res.cost:
             res = res2
-        if not may_search or not (stalled or self._diverged(res.x, res.cost / f, recent, terms, frames)):
-            return res, False, False
-        root = out_g[t - 1, :3] if t > 0 else None
-        pa, pb = self._priors(f, np.zeros(0), np.zeros((0, 6)), None, fps, activity[frames])
-        fresh_fun = self._window_fun(terms, frames, pa, pb)
-        _, s3 = self._initial_search(terms, n_frames, fps, start=t, root_guess=root)
+        may_search = t - run.last_search >= fps * o.research_s
+        if not may_search or not (stalled or self.diverged(res.x, res.cost / f, run.recent, run.terms, energy.frames)):
+            return res
+        run.last_search = t
+        root = run.g[t - 1, :3] if t > 0 else None
+        fresh = self.window_energy(run.terms, energy.frames, fps, activity=run.activity[energy.frames])
+        _, s3 = self._initial_search(run.terms, run.n_frames, fps, start=t, root_guess=root)
         if s3 is None:
-            return res, True, False
-        res3 = levenberg_marquardt(fresh_fun, s3, LMOptions(max_iterations=o.iterations))
+            return res
+        res3 = levenberg_marquardt(fresh, s3, LMOptions(max_iterations=o.iterations))
         # compare both on the history-free energy: the history is what is in doubt
-        r_old, _ = fresh_fun(res.x, False)
+        r_old, _ = fresh(res.x, False)
         if res3.cost < float(r_old @ r_old):
-            return res3, True, True
-        return res, True, False
+            run.history_from, run.recent = t, []
+            return res3
+        return res
 
     def limb_activity(self, terms, n_frames: int, fps: float) -> NDArray:
         """Per-frame leg activity in [0, 1] (see :func:`cues.limb_activity`)."""
         return cues.limb_activity(self.skel, terms, n_frames, fps)
 
-    def _cadence(self, fps: float) -> tuple[float, float]:
-        """Mean phase advance per frame of the training cycles and its spread (>= 20 %)."""
-        d = self.model.durations
-        mean = self.model.mean_duration()
-        rel = float(np.std(d) / mean) if d is not None and len(d) > 1 else 0.0
-        rate = 1.0 / (mean * fps)
-        return rate, rate * max(rel, 0.2)
-
     def _rate(self, n_frames: int, fps: float) -> float:
         """Initial phase advance per frame: the model's mean cycle duration, or the whole sequence."""
         if self.model.cyclic:
-            return self._cadence(fps)[0]
+            return self.cadence(fps)[0]
         return 1.0 / max(n_frames - 1, 1)
 
     def _shift(self, s_prev: NDArray, f: int) -> tuple[NDArray, NDArray]:
-        m = self.m
-        f_prev = (len(s_prev) - m) // 7
-        mu_p = s_prev[m : m + f_prev]
-        g_p = s_prev[m + f_prev :].reshape(f_prev, 6)
+        f_prev = (len(s_prev) - self.m) // 7
+        _, mu_p, g_p = WindowLayout(self.m, f_prev).unpack(s_prev)
         mu = list(mu_p[1:])
         g = list(g_p[1:])
         while len(mu) < f:
@@ -474,45 +363,42 @@ class Tracker:
         n = round(seconds * fps)
         if len(mu_hist) < n + 1:
             return False
-        expected = self._cadence(fps)[0] * float(np.sum(activity[-n:]))
+        expected = self.cadence(fps)[0] * float(np.sum(activity[-n:]))
         return expected > 0.2 and (mu_hist[-1] - mu_hist[-n - 1]) < 0.25 * expected
 
-    def _diverged(self, s: NDArray, per_frame: float, recent: list[float], terms, frames) -> bool:
-        """A window that went wrong: NaN, a style far outside the prior, a cost jump, or the
-        root behind a camera."""
+    def diverged(self, s: NDArray, per_frame: float, recent: Sequence[float], terms, frames: NDArray) -> bool:
+        """Whether a window's solution ``s`` (cost ``per_frame`` per frame, after the recent
+        per-frame costs ``recent``) went wrong: NaN, a style far outside the prior, a cost jump,
+        or the root behind (or at) a camera that is meant to see it."""
         if not np.all(np.isfinite(s)):
             return True
-        alpha = s[: self.m]
+        layout = WindowLayout(self.m, len(frames))
+        alpha, _, g = layout.unpack(s)
         # prior distance of the style; under the prior its square is chi-square with m dofs
-        if np.sqrt(np.sum((alpha / self._sd_alpha) ** 2)) > self.opt.max_style_sd + np.sqrt(self.m):
+        if np.sqrt(np.sum((alpha / self.style_sd) ** 2)) > self.opt.max_style_sd + np.sqrt(self.m):
             return True
         if len(recent) >= 5 and per_frame > self.opt.divergence_factor * (np.median(recent) + 1.0):
             return True
-        # an invalid pose: the body's root behind (or at) a camera that is meant to see it
-        f = len(frames)
-        roots = s[self.m + f :].reshape(f, 6)[:, :3]
         for term in terms:
-            camera = getattr(term, "camera", None)
-            if camera is not None and np.any(camera.to_camera(roots)[:, 2] < 0.1):
-                return True
+            if isinstance(term, SeenByCameras):
+                if any(np.any(cam.to_camera(g[:, :3])[:, 2] < 0.1) for cam in term.cameras):
+                    return True
         return False
-
-    def initial_cost(self, terms, n_frames: int, fps: float) -> float:
-        """Energy of the best automatic start on the first window (see :meth:`initialise`)."""
-        return self._initial_search(terms, n_frames, fps)[0]
 
     def initialise(self, terms, n_frames: int, fps: float) -> tuple[NDArray, NDArray]:
         """Automatic start (no clicks): grid over initial phase and heading, each refined on
         the first window with the mean style; the best becomes the start, phase advancing at
         the model's mean rate (cyclic) or linearly over the sequence (acyclic)."""
+        _check_terms(terms, n_frames)
         keyed = None if self.model.cyclic else self.phase_from_hands(terms, n_frames, fps)
         _, s = self._initial_search(terms, n_frames, fps, phases=None if keyed is None else keyed[:2])
-        assert s is not None
+        if s is None:
+            raise ValueError("no start found: the start search gave no finite solution on the first window")
         mu0, g0 = self._start_from(s, n_frames, fps)
         return (mu0 if keyed is None else keyed), g0
 
     def phase_from_hands(self, terms, n_frames: int, fps: float) -> NDArray | None:
-        """Acyclic models: phase through the key postures of the 2D hand track (see :mod:`cues`)."""
+        """Acyclic models: phase through the key postures of the hand tracks (see :mod:`cues`)."""
         return cues.phase_from_hands(self.skel, self.model.key_phases, terms, n_frames, fps)
 
     def _initial_search(
@@ -522,17 +408,16 @@ class Tracker:
         fps: float,
         start: int = 0,
         root_guess: NDArray | None = None,
-        fun=None,
         phases: NDArray | None = None,
     ) -> tuple[float, NDArray | None]:
         """Best of a grid of phases x headings, each refined on the window at ``start``.
 
         ``phases`` fixes the start phase and rate (two values: mu at ``start`` and ``start + 1``).
-        """  # fmt: skip
-        if self.m > INIT_COMPONENTS and fun is None:
+        """
+        if self.m > INIT_COMPONENTS:
             # the grid starts from the mean style: search with few eigen-motions, pad the rest with 0
             sub = Tracker(self.model.with_components(INIT_COMPONENTS), self.skel, replace(self.opt, components=None))
-            cost, s_sub = sub._initial_search(terms, n_frames, fps, start, root_guess, None, phases)
+            cost, s_sub = sub._initial_search(terms, n_frames, fps, start, root_guess, phases)
             if s_sub is None:
                 return cost, None
             return cost, np.concatenate(
@@ -541,35 +426,43 @@ class Tracker:
         o = self.opt
         f = min(max(1, o.window), n_frames - start)
         frames = np.arange(start, start + f)
+        layout = WindowLayout(self.m, f)
         rate = self._rate(n_frames, fps)
         if root_guess is None:
-            root_guess = self._root_guess(terms, start)
+            root_guess = cues.root_guess(self.skel, terms, start)
         if phases is not None:
             rate = float(phases[1] - phases[0])
             phase_grid = [float(phases[0])]
         else:
             phase_grid = list(np.arange(o.init_phases) / o.init_phases) if self.model.cyclic else [0.0]
         headings = np.arange(o.init_headings) * 2 * np.pi / o.init_headings
-        if fun is None:
-            pa, pb = self._priors(f, np.zeros(0), np.zeros((0, 6)), None, fps)
-            fun = self._window_fun(terms, frames, pa, pb)
-        frames = frames - start
+        energy = self.window_energy(terms, frames, fps)
+        steps = np.arange(f)
         best: tuple[float, NDArray | None] = (np.inf, None)
         for ph in phase_grid:
             for hd in headings:
                 g = np.tile(np.concatenate([root_guess, [hd, 0.0, 0.0]]), (f, 1))
-                s0 = np.concatenate([np.zeros(self.m), ph + rate * frames, g.reshape(-1)])
-                res = levenberg_marquardt(fun, s0, LMOptions(max_iterations=6))
+                res = levenberg_marquardt(energy, layout.pack(np.zeros(self.m), ph + rate * steps, g),
+                                          LMOptions(max_iterations=6))  # fmt: skip
                 if res.cost < best[0]:
                     best = (res.cost, res.x)
         return best
 
     def _start_from(self, s: NDArray, n_frames: int, fps: float) -> tuple[NDArray, NDArray]:
-        f = min(max(1, self.opt.window), n_frames)
-        rate = self._rate(n_frames, fps)
-        mu0 = s[self.m] + rate * np.arange(n_frames)
-        g0 = np.tile(s[self.m + f : self.m + f + 6], (n_frames, 1))
-        return mu0, g0
+        layout = WindowLayout(self.m, min(max(1, self.opt.window), n_frames))
+        _, mu, g = layout.unpack(s)
+        mu0 = mu[0] + self._rate(n_frames, fps) * np.arange(n_frames)
+        return mu0, np.tile(g[0], (n_frames, 1))
 
-    def _root_guess(self, terms, frame: int = 0) -> NDArray:
-        return cues.root_guess(self.skel, terms, frame)
+
+def _check_terms(terms: Sequence[ObservationTerm], n_frames: int) -> None:
+    if n_frames < 1:
+        raise ValueError(f"nothing to track: n_frames = {n_frames}")
+    if not len(terms):
+        raise ValueError("tracking needs at least one observation term")
+    for i, term in enumerate(terms):
+        if term.n_frames < n_frames:
+            raise ValueError(
+                f"observation term {i} ({type(term).__name__}) holds {term.n_frames} frames, "
+                f"fewer than the {n_frames} to track"
+            )

@@ -1,0 +1,10 @@
+"""Observation terms, one file each, all speaking :class:`~eigenmotion.tracking.protocol.ObservationTerm`.
+
+- :class:`JointProjectionTerm` (``joints2d``): 2D joint projections through a camera (section 5.1);
+- :class:`Joint3DTerm` (``points3d``): 3D joint positions (e.g. triangulated).
+"""
+
+from .joints2d import JointProjectionTerm
+from .points3d import Joint3DTerm
+
+__all__ = ["Joint3DTerm", "JointProjectionTerm"]
