@@ -473,7 +473,7 @@ def _track(args) -> int:
                                progress=_progress("drawing frames"), flagged=outside.outside_model)  # fmt: skip
         written = out.commit()
     print(f"tracked {len(result.mu)} frames; mean cost {result.cost.mean():.2f} px^2 per frame"
-          + (f"; windows re-initialised at frames {result.reinitialised[:10]}" if result.reinitialised else ""))  # fmt: skip
+          + (f"; windows re-initialised at frames {list(result.reinitialised[:10])}" if result.reinitialised else ""))  # fmt: skip
     print("\n".join(describe(written)))
     return 0
 

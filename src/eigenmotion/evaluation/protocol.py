@@ -230,7 +230,7 @@ def score(
         arrays.update({f"trust_{k}": v for k, v in outside.scores.items()})
     return SequenceResult(
         seq.path, seq.n_frames, seq.fps, float(e2d.mean()), float(e_abs.mean() * 1000), float(eang.mean()), seconds,
-        result.reinitialised, outside.outside_model_fraction if outside is not None else None, arrays,
+        list(result.reinitialised), outside.outside_model_fraction if outside is not None else None, arrays,
         float(e_rel.mean() * 1000), float(e_pa.mean() * 1000), dict(inputs or {}),
     )  # fmt: skip
 

@@ -91,7 +91,7 @@ class WindowEnergy:
         r = np.empty(n_prior + n_obs)
         r[:n_prior] = self.prior_a @ s - self.prior_b
         jac = np.empty((n_prior + n_obs, lay.n_state)) if with_jac else np.empty((1, 1))
-        projection_window(*inputs, s, lay.m, lay.f, lay.mu_start, lay.g_start, with_jac, r[n_prior:],
+        projection_window(*inputs, s, lay.m, lay.f, lay.mu_start, lay.g_start, with_jac, r[n_prior:],  # type: ignore[call-arg]
                           jac[n_prior:] if with_jac else jac)  # fmt: skip
         if not with_jac:
             return r, None

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -33,6 +33,8 @@ class JointProjectionTerm:
     confidence: NDArray | None = None
     weight: float = 1.0
     huber_px: float | None = None
+    _sqrt_w: NDArray = field(init=False, repr=False)  # (T, K) square-root weights, 0 where missing
+    _target: NDArray = field(init=False, repr=False)  # (T, K, 2) pixels, 0 where missing
 
     def __post_init__(self) -> None:
         kp = np.array(self.keypoints, float)

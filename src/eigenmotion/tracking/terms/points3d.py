@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,6 +25,8 @@ class Joint3DTerm:
     points: NDArray
     joints: NDArray
     weight: float = 1e4
+    _valid: NDArray = field(init=False, repr=False)  # (T, K) observed
+    _target: NDArray = field(init=False, repr=False)  # (T, K, 3) points, 0 where missing
 
     def __post_init__(self) -> None:
         pts = np.array(self.points, float)
