@@ -60,9 +60,12 @@ class TrackedSequence:
     notes: list[str] = field(default_factory=list)
 
 
-def _track(model, skel, terms, n_frames, fps, options, refinement, body, progress, label="") -> TrackResult:
+def _track(
+    model, skel, terms, n_frames, fps, options, refinement, body, progress, label="", activity=None
+) -> TrackResult:
     tracker = Tracker(model, skel, options)
-    result = tracker.track(terms, n_frames, fps, progress=progress("tracking" + label) if progress else None)
+    result = tracker.track(terms, n_frames, fps, progress=progress("tracking" + label) if progress else None,
+                           activity=activity)  # fmt: skip
     if refinement is not None:
         result = refine(tracker, terms, result, refinement, body,
                         progress=progress("refining" + label) if progress else None)  # fmt: skip
@@ -113,8 +116,9 @@ def track_observations(
     for k in range(passes):
         last = k == passes - 1
         label = "" if last else " (first pass)"
+        # the legs' activity is read off the observations once, in the first pass
         result = _track(model, skeleton, make_terms(cam), n_frames, fps, options, refinement,
-                        body if estimating_body else None, progress, label)  # fmt: skip
+                        body if estimating_body else None, progress, label, None if result is None else result.activity)  # fmt: skip
         if last:
             break
         scale = 1.0
