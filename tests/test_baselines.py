@@ -63,8 +63,18 @@ def test_particle_filters_run_seeded_and_follow_the_subject():
     runs = []
     for _ in range(2):
         rng = np.random.default_rng(5)
-        res = track_particles(model, model.skeleton, [term], len(truth), 30.0, mu[0], g[0], 1 / 30.0, rng,
-                              ParticleOptions(particles=200, layers=3))  # fmt: skip
+        res = track_particles(
+            model,
+            model.skeleton,
+            [term],
+            len(truth),
+            30.0,
+            mu[0],
+            g[0],
+            1 / 30.0,
+            rng,
+            ParticleOptions(particles=200, layers=3),
+        )
         runs.append(res.joints3d)
     np.testing.assert_array_equal(runs[0], runs[1])
     err = np.linalg.norm(runs[0] - truth, axis=-1).mean()

@@ -102,8 +102,9 @@ def test_wrong_angle_count_is_a_clear_error():
 
 @pytest.mark.parametrize("scale", [0.0, 1e-9, 1e-5, 3.0])
 def test_rotation_vector_joint_near_zero_and_large(scale):
-    skel = em.Skeleton(("a", "b", "c"), np.array([-1, 0, 1]), np.array([[0, 0, 0], [0, 1, 0], [0.2, 0.5, 0.1]]),
-                       ("zxy", "v", ""))  # fmt: skip
+    skel = em.Skeleton(
+        ("a", "b", "c"), np.array([-1, 0, 1]), np.array([[0, 0, 0], [0, 1, 0], [0.2, 0.5, 0.1]]), ("zxy", "v", "")
+    )
     v = np.array([[0.3, -0.5, 0.8]]) / np.linalg.norm([0.3, -0.5, 0.8]) * scale
     x = np.concatenate([np.zeros((1, 6)), v], axis=1)
     pos, jac = forward_with_jacobian(skel, x[:, :3], x[:, 3:6], x[:, 6:])

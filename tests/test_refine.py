@@ -45,9 +45,12 @@ def _walk(n=24, fps=30.0, off_model=0.0, seed=0, contact=False):
 
 @pytest.mark.parametrize(
     "options, contact",
-    [(RefineOptions(), True), (RefineOptions(sigma_contact_speed=None), False),
-     (RefineOptions(global_style=True, residual_sd=None), True)],
-)  # fmt: skip
+    [
+        (RefineOptions(), True),
+        (RefineOptions(sigma_contact_speed=None), False),
+        (RefineOptions(global_style=True, residual_sd=None), True),
+    ],
+)
 def test_sequence_energy_jacobian_matches_finite_differences(options, contact):
     model, truth, cam, mu, g = _walk(n=8, contact=contact)
     kp = cam.project(truth) + np.random.default_rng(2).normal(size=(8, 19, 2))
@@ -221,8 +224,17 @@ def test_prior_weight_per_second_does_not_depend_on_the_frame_rate(prior_rate, r
         g[:, 4] = 0.1 * np.sin(2 * np.pi * t)
         alpha = np.tile([0.4, -0.2, 0.1], (len(t), 1))
         angles = model.pose(mu, alpha).pose + 0.03 * np.sin(2 * np.pi * t)[:, None]
-        start = TrackResult(alpha, mu, g, angles, forward(model.skeleton, g[:, :3], g[:, 3:], angles),
-                            np.zeros(len(t)), np.zeros(len(t), int), model.skeleton, fps)  # fmt: skip
+        start = TrackResult(
+            alpha,
+            mu,
+            g,
+            angles,
+            forward(model.skeleton, g[:, :3], g[:, 3:], angles),
+            np.zeros(len(t)),
+            np.zeros(len(t), int),
+            model.skeleton,
+            fps,
+        )
         energy = sequence_energy(tracker, [], start, RefineOptions(prior_rate=prior_rate))
         r, _ = energy.fun(energy.s0, False)
         costs.append(float(r @ r))

@@ -169,9 +169,15 @@ def test_tracking_with_intrinsics_only_estimates_the_pose_and_keeps_the_person_u
     kp = cam.project(truth)
     intrinsics = Camera(cam.K, np.eye(3), np.zeros(3), cam.width, cam.height, posed=False)
     out = track_observations(
-        model, lambda c: [JointProjectionTerm(c, kp, np.arange(19))], len(kp), 30.0, intrinsics,
-        estimate_pose=True, skeleton=model.skeleton, options=TrackerOptions(components=None),
-    )  # fmt: skip
+        model,
+        lambda c: [JointProjectionTerm(c, kp, np.arange(19))],
+        len(kp),
+        30.0,
+        intrinsics,
+        estimate_pose=True,
+        skeleton=model.skeleton,
+        options=TrackerOptions(components=None),
+    )
     assert out.camera_estimated and out.camera.posed
     assert out.camera.center_world[1] == pytest.approx(2.2, abs=0.15)
     err = np.linalg.norm(out.camera.to_camera(out.result.joints3d) - cam.to_camera(truth), axis=-1).mean()

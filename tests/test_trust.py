@@ -61,8 +61,9 @@ def test_style_score_is_standard_normal_under_the_prior_and_flags_a_style_far_ou
     assert np.all(far > CALIBRATION.style)
     n = 60
     far_res = _result(tracker, n, alpha=np.tile(8.0 * tracker.style_sd, (n, 1)))
-    flags = outside_model(tracker, [JointProjectionTerm(_camera(), _camera().project(far_res.joints3d), np.arange(19))],
-                          far_res)  # fmt: skip
+    flags = outside_model(
+        tracker, [JointProjectionTerm(_camera(), _camera().project(far_res.joints3d), np.arange(19))], far_res
+    )
     assert flags.outside_model.all() and flags.outside_model_fraction == 1.0
     assert flags.reasons()["style"] == 1.0
 
@@ -112,8 +113,9 @@ def test_residual_score_flags_frames_that_fit_far_worse_than_the_rest():
     score = residual_score([JointProjectionTerm(cam, kp, np.arange(19))], res, 0.1)
     assert np.all(score[20:40] > 2 * CALIBRATION.residual)
     assert np.all(score[:18] < CALIBRATION.residual) and np.all(score[42:] < CALIBRATION.residual)
-    clean = residual_score([JointProjectionTerm(cam, cam.project(res.joints3d) + rng.normal(size=(n, 19, 2)), np.arange(19))],
-                           res, 0.1)  # fmt: skip
+    clean = residual_score(
+        [JointProjectionTerm(cam, cam.project(res.joints3d) + rng.normal(size=(n, 19, 2)), np.arange(19))], res, 0.1
+    )
     assert np.mean(clean > CALIBRATION.residual) == 0  # the noise level follows the data
 
 

@@ -16,9 +16,14 @@ from ..tracking.window import TrackResult
 
 
 def track_no_prior(
-    skel: Skeleton, terms: Sequence, x0: NDArray, n_frames: int, fps: float, iterations: int = 10,
+    skel: Skeleton,
+    terms: Sequence,
+    x0: NDArray,
+    n_frames: int,
+    fps: float,
+    iterations: int = 10,
     sigma_angle: float = 0.2,
-) -> TrackResult:  # fmt: skip
+) -> TrackResult:
     """Track with per-frame joint angles. ``x0`` (6 + D,) is the first frame's starting pose."""
     d = skel.n_dofs
     lo, hi = skel.limits[:, 0], skel.limits[:, 1]
@@ -54,5 +59,6 @@ def track_no_prior(
         x = sol.x
         out[t], cost[t], iters[t] = x, sol.cost, sol.iterations
     joints = forward(skel, out[:, :3], out[:, 3:6], out[:, 6:])
-    return TrackResult(np.zeros((n_frames, 0)), np.zeros(n_frames), out[:, :6], out[:, 6:], joints, cost, iters,
-                       skel, fps)  # fmt: skip
+    return TrackResult(
+        np.zeros((n_frames, 0)), np.zeros(n_frames), out[:, :6], out[:, 6:], joints, cost, iters, skel, fps
+    )

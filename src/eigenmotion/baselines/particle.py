@@ -57,9 +57,17 @@ def _resample(rng: np.random.Generator, weights: NDArray) -> NDArray:
 
 
 def track_particles(
-    model: MotionModel, skel: Skeleton, terms: Sequence, n_frames: int, fps: float, mu0: float, g0: NDArray,
-    rate: float, rng: np.random.Generator, options: ParticleOptions = ParticleOptions(),
-) -> TrackResult:  # fmt: skip
+    model: MotionModel,
+    skel: Skeleton,
+    terms: Sequence,
+    n_frames: int,
+    fps: float,
+    mu0: float,
+    g0: NDArray,
+    rate: float,
+    rng: np.random.Generator,
+    options: ParticleOptions = ParticleOptions(),
+) -> TrackResult:
     """Track with Condensation (``layers=1``) or the annealed particle filter (``layers>1``).
 
     The estimate of each frame is the weighted mean particle of the last layer.
@@ -67,8 +75,14 @@ def track_particles(
     o = options
     m = model.n_components
     n_state = m + 7
-    sd = np.concatenate([o.sigma_alpha * np.sqrt(model.pca.eigenvalues_[:m]) / np.sqrt(model.pca.eigenvalues_[0]),
-                         [o.sigma_mu], [o.sigma_root_m] * 3, [o.sigma_root_rad] * 3])  # fmt: skip
+    sd = np.concatenate(
+        [
+            o.sigma_alpha * np.sqrt(model.pca.eigenvalues_[:m]) / np.sqrt(model.pca.eigenvalues_[0]),
+            [o.sigma_mu],
+            [o.sigma_root_m] * 3,
+            [o.sigma_root_rad] * 3,
+        ]
+    )
     p = np.zeros((o.particles, n_state))
     p[:, m] = mu0
     p[:, m + 1 :] = g0

@@ -153,9 +153,19 @@ def run_kinematics(
     jac = np.zeros((n_frames, n_joints, 3, 3 + q.shape[1])) if want_jac else np.zeros((1, 1, 1, 1))
     axes = np.zeros((n_frames if want_jac else 1, q.shape[1], 3))
     _kinematics(
-        parents, offsets, pre, start, axis, desc, own,
+        parents,
+        offsets,
+        pre,
+        start,
+        axis,
+        desc,
+        own,
         np.ascontiguousarray(root_position, dtype=np.float64),
         np.ascontiguousarray(q, dtype=np.float64),
-        want_jac, pos, glob, jac, axes,
-    )  # fmt: skip
+        want_jac,
+        pos,
+        glob,
+        jac,
+        axes,
+    )
     return pos, glob, (jac if want_jac else None), (axes if want_jac else None)

@@ -38,9 +38,15 @@ class WindowEnergy:
     """
 
     def __init__(
-        self, model: MotionModel, skeleton: Skeleton, terms: Sequence[ObservationTerm], frames: NDArray,
-        prior: tuple[NDArray, NDArray], obs_weight_ratio: float = 1.0, compiled: bool = True,
-    ):  # fmt: skip
+        self,
+        model: MotionModel,
+        skeleton: Skeleton,
+        terms: Sequence[ObservationTerm],
+        frames: NDArray,
+        prior: tuple[NDArray, NDArray],
+        obs_weight_ratio: float = 1.0,
+        compiled: bool = True,
+    ):
         self.model = model
         self.skeleton = skeleton
         self.terms = list(terms)
@@ -55,9 +61,17 @@ class WindowEnergy:
 
     def _kernel_inputs(self, arrays: ProjectionArrays) -> tuple:
         cam = arrays.camera
-        return (np.ascontiguousarray(self.model.pca.basis), self.model.cyclic, *self.skeleton.kernel_arrays(),
-                cam.K, cam.R_cam_world, cam.t_cam_world, np.ascontiguousarray(arrays.target),
-                np.ascontiguousarray(arrays.sqrt_w * self.ratio), np.ascontiguousarray(arrays.joints, dtype=np.int64))  # fmt: skip
+        return (
+            np.ascontiguousarray(self.model.pca.basis),
+            self.model.cyclic,
+            *self.skeleton.kernel_arrays(),
+            cam.K,
+            cam.R_cam_world,
+            cam.t_cam_world,
+            np.ascontiguousarray(arrays.target),
+            np.ascontiguousarray(arrays.sqrt_w * self.ratio),
+            np.ascontiguousarray(arrays.joints, dtype=np.int64),
+        )
 
     @property
     def compiled(self) -> bool:
@@ -91,8 +105,17 @@ class WindowEnergy:
         r = np.empty(n_prior + n_obs)
         r[:n_prior] = self.prior_a @ s - self.prior_b
         jac = np.empty((n_prior + n_obs, lay.n_state)) if with_jac else np.empty((1, 1))
-        projection_window(*inputs, s, lay.m, lay.f, lay.mu_start, lay.g_start, with_jac, r[n_prior:],  # type: ignore[call-arg]
-                          jac[n_prior:] if with_jac else jac)  # fmt: skip
+        projection_window(
+            *inputs,
+            s,
+            lay.m,
+            lay.f,
+            lay.mu_start,
+            lay.g_start,
+            with_jac,
+            r[n_prior:],  # type: ignore[call-arg]
+            jac[n_prior:] if with_jac else jac,
+        )
         if not with_jac:
             return r, None
         jac[:n_prior] = self.prior_a

@@ -64,11 +64,13 @@ def _track(
     model, skel, terms, n_frames, fps, options, refinement, body, progress, label="", activity=None
 ) -> TrackResult:
     tracker = Tracker(model, skel, options)
-    result = tracker.track(terms, n_frames, fps, progress=progress("tracking" + label) if progress else None,
-                           activity=activity)  # fmt: skip
+    result = tracker.track(
+        terms, n_frames, fps, progress=progress("tracking" + label) if progress else None, activity=activity
+    )
     if refinement is not None:
-        result = refine(tracker, terms, result, refinement, body,
-                        progress=progress("refining" + label) if progress else None)  # fmt: skip
+        result = refine(
+            tracker, terms, result, refinement, body, progress=progress("refining" + label) if progress else None
+        )
     return result
 
 
@@ -117,8 +119,19 @@ def track_observations(
         last = k == passes - 1
         label = "" if last else " (first pass)"
         # the legs' activity is read off the observations once, in the first pass
-        result = _track(model, skeleton, make_terms(cam), n_frames, fps, options, refinement,
-                        body if estimating_body else None, progress, label, None if result is None else result.activity)  # fmt: skip
+        result = _track(
+            model,
+            skeleton,
+            make_terms(cam),
+            n_frames,
+            fps,
+            options,
+            refinement,
+            body if estimating_body else None,
+            progress,
+            label,
+            None if result is None else result.activity,
+        )
         if last:
             break
         scale = 1.0
@@ -140,11 +153,16 @@ def track_observations(
     if estimate_pose:
         tilt = np.degrees(np.arcsin(np.clip(cam.R_cam_world[2, 1], -1, 1)))
         roll = np.degrees(np.arctan2(-cam.R_cam_world[0, 1], cam.R_cam_world[1, 1] * -1))
-        notes.append(f"camera pose estimated from the person: {cam.center_world[1]:.2f} m above the floor, "
-                     f"looking {abs(tilt):.1f} deg {'down' if tilt < 0 else 'up'}, rolled {roll:+.1f} deg")  # fmt: skip
+        notes.append(
+            f"camera pose estimated from the person: {cam.center_world[1]:.2f} m above the floor, "
+            f"looking {abs(tilt):.1f} deg {'down' if tilt < 0 else 'up'}, rolled {roll:+.1f} deg"
+        )
     up_to_scale = estimating_body and body is not None and body.height is None and not scale_from_floor
     if estimating_body:
-        how = ("up to scale (no height given)" if up_to_scale else
-               f"at a height of {stature(result.skeleton):.2f} m" + (" (from the floor)" if scale_from_floor else ""))  # fmt: skip
+        how = (
+            "up to scale (no height given)"
+            if up_to_scale
+            else f"at a height of {stature(result.skeleton):.2f} m" + (" (from the floor)" if scale_from_floor else "")
+        )
         notes.append(f"body proportions estimated from the observations, {how}")
     return TrackedSequence(result, cam, estimate_pose, estimating_body, up_to_scale, stature(result.skeleton), notes)

@@ -93,8 +93,9 @@ class LinearPrior:
         self._vals: list[NDArray] = []
         self._rhs: list[NDArray] = []
 
-    def add(self, rows: NDArray, cols: NDArray, vals: NDArray, count: int, rhs: NDArray | None = None,
-            scale: float = 1.0) -> None:  # fmt: skip
+    def add(
+        self, rows: NDArray, cols: NDArray, vals: NDArray, count: int, rhs: NDArray | None = None, scale: float = 1.0
+    ) -> None:
         """``count`` rows with entries (rows, cols, vals) (rows numbered 0..count-1), right-hand
         side ``rhs`` (zeros when None), all times ``scale``."""
         self._rows.append(np.asarray(rows, np.intp) + self.n_rows)
@@ -104,9 +105,16 @@ class LinearPrior:
         self.n_rows += count
 
     def difference(
-        self, n: int, width: int, offset: int, weight: NDArray | float, order: int,
-        history: NDArray | None = None, target: NDArray | None = None, scale: float = 1.0,
-    ) -> None:  # fmt: skip
+        self,
+        n: int,
+        width: int,
+        offset: int,
+        weight: NDArray | float,
+        order: int,
+        history: NDArray | None = None,
+        target: NDArray | None = None,
+        scale: float = 1.0,
+    ) -> None:
         """Rows ``weight * (finite difference of order 1 or 2 of x_j - target_j)`` for frames j of
         n, where frame j's ``width`` unknowns sit at ``offset + width * j``. ``history`` (h,
         width) holds fixed values of frames -h..-1 (their part goes to the right-hand side);
@@ -135,8 +143,9 @@ class LinearPrior:
             rhs += w * np.asarray(target, float).reshape(n, width)[j]
         self.add(np.concatenate(rows), np.concatenate(cols), np.concatenate(vals), len(j) * width, rhs, scale)
 
-    def diagonal(self, cols: NDArray, weight: NDArray | float, target: NDArray | None = None,
-                 scale: float = 1.0) -> None:  # fmt: skip
+    def diagonal(
+        self, cols: NDArray, weight: NDArray | float, target: NDArray | None = None, scale: float = 1.0
+    ) -> None:
         """Rows ``weight * (s[cols] - target)``, one per column."""
         cols = np.asarray(cols, np.intp)
         w = np.broadcast_to(np.asarray(weight, float), cols.shape)
@@ -165,9 +174,13 @@ class LinearPrior:
 
 
 def window_prior(
-    weights: PriorWeights, layout: WindowLayout, history_mu: NDArray, history_g: NDArray,
-    alpha_hat: NDArray | None = None, activity: NDArray | None = None,
-) -> tuple[NDArray, NDArray]:  # fmt: skip
+    weights: PriorWeights,
+    layout: WindowLayout,
+    history_mu: NDArray,
+    history_g: NDArray,
+    alpha_hat: NDArray | None = None,
+    activity: NDArray | None = None,
+) -> tuple[NDArray, NDArray]:
     """The window's prior rows (A, b), dense, over eq. 7's state: smooth phase and root pose
     (second differences leaning on up to two committed frames, ``history_mu`` (h,) and
     ``history_g`` (h, 6)), the phase advancing at the cadence times the legs' ``activity``
@@ -180,8 +193,7 @@ def window_prior(
     if weights.cadence > 0:
         act = np.ones(f) if activity is None else np.asarray(activity, float)
         last = np.asarray(history_mu)[-1:].reshape(-1, 1)
-        prior.difference(f, 1, layout.mu_start, weights.cadence, 1, history=last,
-                         target=weights.cadence_rate * act)  # fmt: skip
+        prior.difference(f, 1, layout.mu_start, weights.cadence, 1, history=last, target=weights.cadence_rate * act)
     prior.diagonal(np.arange(m), weights.alpha)
     if alpha_hat is not None:
         prior.diagonal(np.arange(m), weights.alpha_rate, alpha_hat)

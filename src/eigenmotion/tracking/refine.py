@@ -117,10 +117,18 @@ ANCHOR_WEIGHT = 1e4  # square-root weight holding a chunk's first frames at the 
 
 
 def sequence_energy(
-    tracker: Tracker, terms: Sequence, start: TrackResult, options: RefineOptions, first: int = 0,
-    last: int | None = None, anchor: int = 0, scales: Sequence[float] | None = None,
-    activity: NDArray | None = None, gate: NDArray | None = None, body: BodyFit | None = None,
-) -> SequenceEnergy:  # fmt: skip
+    tracker: Tracker,
+    terms: Sequence,
+    start: TrackResult,
+    options: RefineOptions,
+    first: int = 0,
+    last: int | None = None,
+    anchor: int = 0,
+    scales: Sequence[float] | None = None,
+    activity: NDArray | None = None,
+    gate: NDArray | None = None,
+    body: BodyFit | None = None,
+) -> SequenceEnergy:
     """Assemble the energy :func:`refine` minimises over frames ``first..last-1`` of a tracked
     sequence, starting from it (its joint-angle residual included); the first ``anchor``
     frames are held at their start values. ``scales`` (per term), ``activity`` and the contact
@@ -142,9 +150,11 @@ def sequence_energy(
     frames = np.arange(first, last)
     alpha0 = start.alpha[first:last].mean(0) if o.global_style else start.alpha[first:last].reshape(-1)
     delta0 = start.angles[first:last] - tracker.model.pose(start.mu[first:last], start.alpha[first:last]).pose
-    s0 = np.concatenate([alpha0, start.mu[first:last], start.g[first:last].reshape(-1)]
-                        + ([delta0.reshape(-1)] if use_delta else [])
-                        + ([tracker.skel.offsets[1:].reshape(-1)] if body is not None else []))  # fmt: skip
+    s0 = np.concatenate(
+        [alpha0, start.mu[first:last], start.g[first:last].reshape(-1)]
+        + ([delta0.reshape(-1)] if use_delta else [])
+        + ([tracker.skel.offsets[1:].reshape(-1)] if body is not None else [])
+    )
 
     # ---- linear priors: A s - b, assembled once. Per-frame priors hold per 1 / prior_rate
     # seconds: reweighted by tw so that a second of motion carries the same prior weight at any
@@ -177,7 +187,7 @@ def sequence_energy(
         held = np.concatenate(
             [np.arange(0 if o.global_style else m * anchor), o_mu + np.arange(anchor), o_g + np.arange(6 * anchor)]
             + ([o_d + np.arange(d * anchor)] if use_delta else [])
-        ).astype(int)  # fmt: skip
+        ).astype(int)
         lin.diagonal(held, ANCHOR_WEIGHT, s0[held])
     prior, prior_b = lin.sparse()
 
@@ -201,8 +211,11 @@ def sequence_energy(
 
     # the state columns of each frame: alpha_t (or the shared alpha), mu_t, g_t, delta_t
     t_ = np.arange(n)[:, None]
-    col_blocks = [np.broadcast_to(np.arange(m), (n, m)) if o.global_style else m * t_ + np.arange(m), o_mu + t_,
-                  o_g + 6 * t_ + np.arange(6)]  # fmt: skip
+    col_blocks = [
+        np.broadcast_to(np.arange(m), (n, m)) if o.global_style else m * t_ + np.arange(m),
+        o_mu + t_,
+        o_g + 6 * t_ + np.arange(6),
+    ]
     if use_delta:
         col_blocks.append(o_d + d * t_ + np.arange(d))
     frame_cols = np.concatenate(col_blocks, axis=1)  # (n, P)
@@ -276,8 +289,13 @@ def _body_prior(lin: LinearPrior, body: BodyFit, skel, o_s: int, fps: float) -> 
     bw = np.sqrt(fps / body.prior_rate) if body.prior_rate else 1.0
     whiten = body.prior.whitening() * bw
     cols_s = o_s + np.arange(n_shape)
-    lin.add(np.repeat(np.arange(n_shape), n_shape), np.tile(cols_s, n_shape), (whiten / h).reshape(-1), n_shape,
-            whiten @ body.prior.mean[1:].reshape(-1))  # fmt: skip
+    lin.add(
+        np.repeat(np.arange(n_shape), n_shape),
+        np.tile(cols_s, n_shape),
+        (whiten / h).reshape(-1),
+        n_shape,
+        whiten @ body.prior.mean[1:].reshape(-1),
+    )
     names = skel.names
     if body.sd_symmetry is not None:
         pairs = [(j, names.index("r_" + nm[2:])) for j, nm in enumerate(names) if nm.startswith("l_")]
@@ -286,8 +304,12 @@ def _body_prior(lin: LinearPrior, body: BodyFit, skel, o_s: int, fps: float) -> 
         right = np.array([3 * (k - 1) + c for _, k in pairs for c in range(3)])
         sign = np.tile([1.0, -1.0, -1.0], len(pairs))
         rows = np.arange(len(left))
-        lin.add(np.concatenate([rows, rows]), o_s + np.concatenate([left, right]),
-                bw * np.concatenate([np.ones(len(left)), sign]) / body.sd_symmetry, len(left))  # fmt: skip
+        lin.add(
+            np.concatenate([rows, rows]),
+            o_s + np.concatenate([left, right]),
+            bw * np.concatenate([np.ones(len(left)), sign]) / body.sd_symmetry,
+            len(left),
+        )
     if body.sd_midline is not None:
         mid = [j for j, nm in enumerate(names) if j > 0 and nm[:2] not in ("l_", "r_")]
         lin.diagonal(o_s + np.array([3 * (j - 1) for j in mid]), bw / body.sd_midline)
@@ -319,10 +341,13 @@ def whole_sequence_scales(tracker: Tracker, terms: Sequence, start: TrackResult,
 
 
 def refine(
-    tracker: Tracker, terms: Sequence, start: TrackResult, options: RefineOptions = RefineOptions(),
+    tracker: Tracker,
+    terms: Sequence,
+    start: TrackResult,
+    options: RefineOptions = RefineOptions(),
     body: BodyFit | None = None,
     progress: Callable[[int, int], None] | None = None,
-) -> TrackResult:  # fmt: skip
+) -> TrackResult:
     """Refine a tracked sequence over all its frames at once (see the module notes).
 
     Returns a new :class:`TrackResult` (``angles`` include the residual); ``start`` is returned
@@ -338,13 +363,21 @@ def refine(
     chunk = max(o.chunk_frames, 2 * o.chunk_overlap + 4)
     if body is not None and n > chunk:
         first = np.arange(chunk)
-        part = replace(start, alpha=start.alpha[first], mu=start.mu[first], g=start.g[first],
-                       angles=start.angles[first], joints3d=start.joints3d[first], cost=start.cost[first],
-                       iterations=start.iterations[first])  # fmt: skip
+        part = replace(
+            start,
+            alpha=start.alpha[first],
+            mu=start.mu[first],
+            g=start.g[first],
+            angles=start.angles[first],
+            joints3d=start.joints3d[first],
+            cost=start.cost[first],
+            iterations=start.iterations[first],
+        )
         est = refine(tracker, [term.subset(first) for term in terms], part, o, body).skeleton
         joints = forward(est, start.g[:, :3], start.g[:, 3:], start.angles)
-        return refine(tracker.with_skeleton(est), terms, replace(start, skeleton=est, joints3d=joints), o,
-                      progress=progress)  # fmt: skip
+        return refine(
+            tracker.with_skeleton(est), terms, replace(start, skeleton=est, joints3d=joints), o, progress=progress
+        )
     activity = _activity(tracker, terms, start) if tracker.model.cyclic else None
     current = start
     rounds = max(1, o.noise_rounds) if o.estimate_noise else 1
@@ -394,9 +427,11 @@ def _solve_chunks(
         part = slice(first, last)
         current = replace(
             current,
-            alpha=_put(current.alpha, part, alpha), mu=_put(current.mu, part, mu), g=_put(current.g, part, g),
+            alpha=_put(current.alpha, part, alpha),
+            mu=_put(current.mu, part, mu),
+            g=_put(current.g, part, g),
             angles=_put(current.angles, part, angles),
-        )  # fmt: skip
+        )
         cost += sol.cost
         if progress:
             progress(last, n)
@@ -417,7 +452,11 @@ def fit_global(tracker: Tracker, terms: Sequence, start: TrackResult, iterations
     """One style for the whole sequence, the pose on the model (section 6.3), with the window's
     own priors and weights: :func:`refine` in its global mode."""
     opt = RefineOptions(
-        iterations=iterations, residual_sd=None, global_style=True, estimate_noise=False,
-        sigma_root_accel=tracker.opt.sigma_root_accel, style_prior=tracker.opt.style_prior,
-    )  # fmt: skip
+        iterations=iterations,
+        residual_sd=None,
+        global_style=True,
+        estimate_noise=False,
+        sigma_root_accel=tracker.opt.sigma_root_accel,
+        style_prior=tracker.opt.style_prior,
+    )
     return refine(tracker, terms, start, opt)

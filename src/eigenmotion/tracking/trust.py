@@ -173,9 +173,12 @@ def restart_score(result: TrackResult, seconds: float) -> NDArray:
 
 
 def frame_scores(
-    tracker: Tracker, terms: Sequence, result: TrackResult, seconds: float = 0.5,
+    tracker: Tracker,
+    terms: Sequence,
+    result: TrackResult,
+    seconds: float = 0.5,
     refinement: RefineOptions | None = None,
-) -> dict[str, NDArray]:  # fmt: skip
+) -> dict[str, NDArray]:
     """The five per-frame scores of a tracked (and usually refined) sequence (module notes)."""
     o = refinement or RefineOptions()
     n = len(result.mu)
@@ -202,9 +205,12 @@ def majority(evidence: NDArray, fps: float, seconds: float) -> NDArray:
 
 
 def outside_model(
-    tracker: Tracker, terms: Sequence, result: TrackResult, thresholds: TrustThresholds = CALIBRATION,
+    tracker: Tracker,
+    terms: Sequence,
+    result: TrackResult,
+    thresholds: TrustThresholds = CALIBRATION,
     refinement: RefineOptions | None = None,
-) -> OutsideModel:  # fmt: skip
+) -> OutsideModel:
     """Which frames of a tracked sequence the model does not describe (module notes).
 
     ``tracker`` and ``terms`` are the ones that produced ``result`` (a refined result or the

@@ -162,10 +162,16 @@ class Tracker:
         return cadence(self.model, fps)
 
     def window_energy(
-        self, terms: Sequence[ObservationTerm], frames: NDArray, fps: float, history_mu: NDArray | None = None,
-        history_g: NDArray | None = None, alpha_hat: NDArray | None = None, activity: NDArray | None = None,
+        self,
+        terms: Sequence[ObservationTerm],
+        frames: NDArray,
+        fps: float,
+        history_mu: NDArray | None = None,
+        history_g: NDArray | None = None,
+        alpha_hat: NDArray | None = None,
+        activity: NDArray | None = None,
         compiled: bool = True,
-    ) -> WindowEnergy:  # fmt: skip
+    ) -> WindowEnergy:
         """F_t over ``frames`` (see :class:`WindowEnergy`), its priors leaning on the committed
         ``history_mu`` (h,) / ``history_g`` (h, 6) (h <= 2; none by default) and the previous
         window's style ``alpha_hat``; ``activity`` (f,) scales the cadence prior."""
@@ -207,12 +213,19 @@ class Tracker:
             mu0 = mu_init if mu0 is None else mu0
             g0 = g_init if g0 is None else g0
         run = _Run(
-            terms, n_frames, fps, np.asarray(mu0, float), np.broadcast_to(np.asarray(g0, float), (n_frames, 6)).copy(),
-            self.limb_activity(terms, n_frames, fps) if activity is None else np.asarray(activity, float),
-            np.zeros(self.m) if alpha0 is None else np.asarray(alpha0, float).copy(),
-            np.zeros((n_frames, self.m)), np.zeros(n_frames), np.zeros((n_frames, 6)), np.zeros(n_frames),
-            np.zeros(n_frames, int),
-        )  # fmt: skip
+            terms=terms,
+            n_frames=n_frames,
+            fps=fps,
+            mu_guess=np.asarray(mu0, float),
+            g_guess=np.broadcast_to(np.asarray(g0, float), (n_frames, 6)).copy(),
+            activity=self.limb_activity(terms, n_frames, fps) if activity is None else np.asarray(activity, float),
+            style=np.zeros(self.m) if alpha0 is None else np.asarray(alpha0, float).copy(),
+            alpha=np.zeros((n_frames, self.m)),
+            mu=np.zeros(n_frames),
+            g=np.zeros((n_frames, 6)),
+            cost=np.zeros(n_frames),
+            iterations=np.zeros(n_frames, int),
+        )
         lm_opt = LMOptions(max_iterations=o.iterations)
         for t in range(n_frames):
             f = min(max(1, o.window), n_frames - t)
@@ -227,8 +240,19 @@ class Tracker:
                 progress(t + 1, n_frames)
         angles = self.model.angles(run.mu, run.alpha)
         joints = joint_positions(self.skel, run.g, angles)
-        return TrackResult(run.alpha, run.mu, run.g, angles, joints, run.cost, run.iterations, self.skel, fps,
-                           tuple(run.reinitialised), run.activity)  # fmt: skip
+        return TrackResult(
+            run.alpha,
+            run.mu,
+            run.g,
+            angles,
+            joints,
+            run.cost,
+            run.iterations,
+            self.skel,
+            fps,
+            tuple(run.reinitialised),
+            run.activity,
+        )
 
     def _window_start(self, run: _Run, t: int, f: int) -> NDArray:
         """The window's start: the previous window shifted by one frame (extrapolated), or the
@@ -269,8 +293,15 @@ class Tracker:
         g_sub = None if g0 is None else (np.asarray(g0, float)[idx] if np.ndim(g0) == 2 else g0)
         fine = Tracker(self.model, self.skel, replace(self.opt, max_rate=None))
         report = (lambda i, total: progress(min(n_frames, i * k), n_frames)) if progress else None
-        coarse = fine.track([term.subset(idx) for term in terms], len(idx), fps / k,
-                            None if mu0 is None else np.asarray(mu0, float)[idx], g_sub, alpha0, report)  # fmt: skip
+        coarse = fine.track(
+            [term.subset(idx) for term in terms],
+            len(idx),
+            fps / k,
+            None if mu0 is None else np.asarray(mu0, float)[idx],
+            g_sub,
+            alpha0,
+            report,
+        )
         t = np.arange(n_frames) / k
 
         def interp(x: NDArray) -> NDArray:
@@ -286,9 +317,19 @@ class Tracker:
         nearest = np.minimum(np.round(t).astype(int), len(idx) - 1)
         if activity is None:
             activity = self.limb_activity(terms, n_frames, fps)
-        return TrackResult(alpha, mu, g, angles, joint_positions(self.skel, g, angles), coarse.cost[nearest],
-                           coarse.iterations[nearest], self.skel, fps, tuple(int(i) * k for i in coarse.reinitialised),
-                           np.asarray(activity, float))  # fmt: skip
+        return TrackResult(
+            alpha,
+            mu,
+            g,
+            angles,
+            joint_positions(self.skel, g, angles),
+            coarse.cost[nearest],
+            coarse.iterations[nearest],
+            self.skel,
+            fps,
+            tuple(int(i) * k for i in coarse.reinitialised),
+            np.asarray(activity, float),
+        )
 
     def _recover(self, run: _Run, t: int, energy: WindowEnergy, res: LMResult, stalled: bool) -> LMResult:
         """A diverged window: restart from the last committed frame (expected cadence, style
@@ -442,8 +483,9 @@ class Tracker:
         for ph in phase_grid:
             for hd in headings:
                 g = np.tile(np.concatenate([root_guess, [hd, 0.0, 0.0]]), (f, 1))
-                res = levenberg_marquardt(energy, layout.pack(np.zeros(self.m), ph + rate * steps, g),
-                                          LMOptions(max_iterations=6))  # fmt: skip
+                res = levenberg_marquardt(
+                    energy, layout.pack(np.zeros(self.m), ph + rate * steps, g), LMOptions(max_iterations=6)
+                )
                 if res.cost < best[0]:
                     best = (res.cost, res.x)
         return best

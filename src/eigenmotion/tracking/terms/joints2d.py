@@ -47,8 +47,13 @@ class JointProjectionTerm:
         valid = np.isfinite(kp).all(-1)
         sqrt_w = np.sqrt(self.weight * np.clip(np.nan_to_num(conf), 0.0, None)) * valid
         target = np.where(np.isfinite(kp), kp, 0.0)
-        for name, value in (("keypoints", kp), ("joints", joints), ("confidence", None if self.confidence is None
-                            else conf), ("_sqrt_w", sqrt_w), ("_target", target)):  # fmt: skip
+        for name, value in (
+            ("keypoints", kp),
+            ("joints", joints),
+            ("confidence", None if self.confidence is None else conf),
+            ("_sqrt_w", sqrt_w),
+            ("_target", target),
+        ):
             if value is not None:
                 value.flags.writeable = False
             object.__setattr__(self, name, value)
