@@ -44,7 +44,7 @@ def test_global_fit_does_not_increase_reprojection_error():
     assert np.ptp(glob.alpha, axis=0).max() == 0.0  # one style for the sequence
     e0 = np.linalg.norm(cam.project(res.joints3d) - term.keypoints, axis=-1).mean()
     e1 = np.linalg.norm(cam.project(glob.joints3d) - term.keypoints, axis=-1).mean()
-    assert e1 <= e0 + 0.5
+    assert e1 <= e0  # measured: 0.0203 px tracked, 0.0027 px after the global fit
 
 
 def test_no_prior_baseline_fits_noise_free_2d():

@@ -91,9 +91,22 @@ def _track_walk(model_file, tmp_path, *extra):
 
 
 def test_track_from_coco_keypoints(model_file, tmp_path, capsys):
+    from eigenmotion.evaluation.protocol import procrustes_aligned
+
     seq, summary = _track_walk(model_file, tmp_path)
     assert summary["frames"] == seq.n_frames and summary["layout"] == "coco17"
     assert len(load_motion(tmp_path / "out" / "walk.bvh")) == seq.n_frames
+    # the tracked 3D against the truth (mean over frames and joints, mm). Measured: tracked 29.8
+    # pelvis-aligned, 10.2 Procrustes-aligned, 217 absolute (a body 5 % small, 21 cm nearer the
+    # camera); broken trackers with the tracked root: the model's mean pose 165 / 138 / 294, its mean
+    # motion at the tracked phases (no style) 42 / 22 / 219, the truth's own average pose 90 / 90 / 90,
+    # the tracked frames shifted by half the sequence 131 / 133 / 1788
+    joints = np.array(summary["joints3d"])
+    assert joints.shape == seq.truth.shape
+    pelvis_aligned = np.linalg.norm((joints - joints[:, :1]) - (seq.truth - seq.truth[:, :1]), axis=-1).mean()
+    procrustes = np.linalg.norm(procrustes_aligned(joints, seq.truth) - seq.truth, axis=-1).mean()
+    absolute = np.linalg.norm(joints - seq.truth, axis=-1).mean()
+    assert pelvis_aligned < 0.045 and procrustes < 0.016 and absolute < 0.3
     # a walk through a walk model: per-frame flags, few of them set, and no warning
     flags = summary["outside_model"]
     assert len(flags) == seq.n_frames and all(isinstance(f, bool) for f in flags)

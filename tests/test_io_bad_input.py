@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -128,13 +129,19 @@ def test_asf_bad_length(tmp_path, tiny_dir):
 
 
 def test_non_utf8_comment_is_fine(tmp_path, tiny_dir):
-    raw = (tiny_dir / "tiny.bvh").read_bytes().replace(b"HIERARCHY", b"HIERARCHY\n", 1)
+    """Stray Latin-1 bytes, in an ASF comment or a BVH joint name, neither fail nor change the motion."""
     p = tmp_path / "latin.amc"
     asf = (tiny_dir / "tiny.asf").read_bytes().replace(b"# a hand", b"# \xe9\xff hand")
     (tmp_path / "latin.asf").write_bytes(asf)
     p.write_bytes((tiny_dir / "tiny.amc").read_bytes())
-    assert len(em.load_motion(p)) == 2
-    assert raw  # the BVH bytes were readable too
+    latin, clean = em.load_motion(p), em.load_motion(tiny_dir / "tiny.amc")
+    assert len(latin) == 2 and latin.skeleton.names == clean.skeleton.names
+    np.testing.assert_array_equal(latin.positions(), clean.positions())
+    raw = (tiny_dir / "tiny.bvh").read_bytes().replace(b"JOINT Knee", b"JOINT Kn\xe9e", 1)
+    (tmp_path / "latin.bvh").write_bytes(raw)
+    bvh = em.load_motion(tmp_path / "latin.bvh")
+    assert bvh.skeleton.names[1] == "Kn\ufffde"  # the stray byte read as U+FFFD
+    np.testing.assert_array_equal(bvh.positions(), em.load_motion(tiny_dir / "tiny.bvh").positions())
 
 
 # ------------------------------------------------------------------ fuzzing

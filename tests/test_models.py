@@ -92,7 +92,27 @@ def test_sampling_is_seeded_and_follows_the_prior():
     many = model.sample_alpha(np.random.default_rng(0), 20000)
     np.testing.assert_allclose(many.var(0), model.eigenvalues_[:2], rtol=0.05)
     assert model.log_prior(np.zeros(2)) > model.log_prior(np.ones(2) * 10)
-    assert np.isfinite(model.log_density(model.mean_))
+
+
+@pytest.mark.parametrize("m", [1, 2, 5])
+def test_log_density_is_the_ppca_gaussian(m):
+    """PPCA (Tipping and Bishop): N(mean, W W^T + sigma^2 I) with W = U (Lambda - sigma^2)^(1/2),
+    U the first m eigen-motions and sigma^2 the mean discarded eigenvalue per dimension."""
+    from scipy.stats import multivariate_normal
+
+    rng = np.random.default_rng(7)
+    model = PCAMotionModel(n_components=m).fit(rng.normal(size=(20, 6, 3)))
+    dim = model.mean_.size
+    u = model.components_.reshape(m, dim).T
+    lam = model.eigenvalues_
+    s2 = lam[m:].sum() / (dim - m)
+    assert model.noise_variance_ == pytest.approx(s2, rel=1e-12)
+    w = u * np.sqrt(lam[:m] - s2)
+    cov = w @ w.T + s2 * np.eye(dim)
+    x = np.concatenate([model.mean_[None], model.motion(rng.normal(size=(3, m))), rng.normal(size=(4, 6, 3))])
+    want = multivariate_normal(model.mean_.reshape(-1), cov).logpdf(x.reshape(len(x), -1))
+    np.testing.assert_allclose(model.log_density(x), want, rtol=1e-10)
+    np.testing.assert_allclose(model.log_density(x[0]), want[0], rtol=1e-10)  # one motion: a scalar
 
 
 def test_too_few_motions_is_a_clear_error():
