@@ -25,6 +25,7 @@ from eigenmotion.tracking import (
     refine,
 )
 from eigenmotion.tracking.refine import sequence_energy
+from tests.conftest import residual_jacobian_fd
 from tests.test_refine import assert_energy_jacobian
 from tests.test_shape import _prior
 from tests.test_tracking import toy_model
@@ -96,11 +97,7 @@ def test_window_energy_with_the_new_term_matches_finite_differences():
     s = energy.layout.pack(ALPHA + 0.05, mu[frames] + 0.01, g[frames] + 0.02)
     _, jac = energy(s, True)
     assert jac is not None
-    num = np.zeros_like(jac)
-    for k in range(len(s)):
-        d = np.zeros(len(s))
-        d[k] = 1e-6
-        num[:, k] = (energy(s + d, False)[0] - energy(s - d, False)[0]) / 2e-6
+    num = residual_jacobian_fd(energy, s)
     np.testing.assert_allclose(jac, num, atol=1e-5 * np.abs(jac).max())
 
 

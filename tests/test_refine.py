@@ -11,6 +11,7 @@ from eigenmotion.cameras import Camera
 from eigenmotion.kinematics import forward, pose_body
 from eigenmotion.tracking import JointProjectionTerm, RefineOptions, Tracker, TrackerOptions, TrackResult, refine
 from eigenmotion.tracking.refine import contact_gate, noise_scales, sequence_energy
+from tests.conftest import residual_jacobian_fd
 from tests.test_tracking import toy_model
 
 
@@ -68,11 +69,7 @@ def assert_energy_jacobian(energy) -> np.ndarray:
     _, jac = energy.fun(s, True)
     assert jac is not None
     jac = jac.toarray()
-    num = np.zeros_like(jac)
-    for k in range(len(s)):
-        d = np.zeros(len(s))
-        d[k] = 1e-6
-        num[:, k] = (energy.fun(s + d, False)[0] - energy.fun(s - d, False)[0]) / 2e-6
+    num = residual_jacobian_fd(energy.fun, s)
     np.testing.assert_allclose(jac, num, atol=1e-4 * np.abs(jac).max())
     return num
 

@@ -10,6 +10,7 @@ from eigenmotion.models import PCAMotionModel
 from eigenmotion.models.motion_model import MotionModel
 from eigenmotion.retarget import canonical_skeleton
 from eigenmotion.tracking import Joint3DTerm, JointProjectionTerm, Tracker, TrackerOptions
+from tests.conftest import residual_jacobian_fd
 
 
 def test_projection_jacobian_matches_finite_differences():
@@ -66,11 +67,7 @@ def test_window_jacobian_matches_finite_differences():
     fun = tr.window_energy([term], frames, 30.0, np.array([0.1, 0.12]), np.zeros((2, 6)), np.zeros(3))
     s = np.concatenate([[0.1, -0.2, 0.05], [0.14, 0.16, 0.18], np.tile([0.1, 0.9, 0.2, 0.3, 0.05, -0.02], 3)])
     _r, jac = fun(s, True)
-    num = np.zeros_like(jac)
-    for k in range(len(s)):
-        d = np.zeros(len(s))
-        d[k] = 1e-6
-        num[:, k] = (fun(s + d, False)[0] - fun(s - d, False)[0]) / 2e-6
+    num = residual_jacobian_fd(fun, s)
     np.testing.assert_allclose(jac, num, atol=1e-4 * np.abs(jac).max())
 
 
