@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Literal
@@ -20,6 +21,11 @@ ROTVEC = "v"  # joint_axes entry of a 3-dof joint parameterised by a rotation ve
 def n_axes_dofs(axes: str) -> int:
     """Number of dofs of a joint with these rotation axes (``"v"`` is a 3-dof rotation vector)."""
     return 3 if axes == ROTVEC else len(axes)
+
+
+def _mat3_mul(a: NDArray, b: NDArray) -> NDArray:
+    """``a @ b`` of two 3x3 matrices, summed over the inner index from first to last."""
+    return a[:, 0, None] * b[None, 0, :] + a[:, 1, None] * b[None, 1, :] + a[:, 2, None] * b[None, 2, :]
 
 
 def _readonly(a: NDArray) -> NDArray:
@@ -117,6 +123,17 @@ class Skeleton:
         object.__setattr__(self, "pre_rotations", _readonly(pre))
         object.__setattr__(self, "limits", _readonly(lim))
 
+    # ----------------------------------------------------------- new skeletons
+    def replace(self, **fields) -> Skeleton:
+        """A copy with the given fields changed (names as in the constructor); every other
+        field, ``pre_rotations`` and ``convention`` included, is kept."""
+        return dataclasses.replace(self, **fields)
+
+    def scaled(self, factor: float) -> Skeleton:
+        """A copy with every rest offset times ``factor`` (bone lengths scaled alike); every
+        other field is kept."""
+        return self.replace(offsets=self.offsets * factor)
+
     # ----------------------------------------------------------------- sizes
     @property
     def n_joints(self) -> int:
@@ -181,11 +198,28 @@ class Skeleton:
 
     # ------------------------------------------------------------ geometry
     def rest_positions(self) -> NDArray[np.float64]:
-        """Joint positions with all angles zero and the root at the origin, shape (J, 3)."""
-        from .kinematics import forward
+        """Joint positions with all angles zero and the root at the origin, shape (J, 3).
 
-        z = np.zeros((1, 3))
-        return forward(self, z, z, np.zeros((1, self.n_dofs)))[0]
+        With every angle zero a joint's local frame is ``A_j A_j^T``; the frames are chained
+        down the tree and each offset is turned by the parent's frame (``"parent"``) or the
+        joint's own (``"own"``). The products are formed term by term in the order the
+        kinematics kernels use, so the result is exactly ``kinematics.forward`` at the zero pose.
+        """
+        n = self.n_joints
+        pre = self.pre_rotations
+        pos = np.zeros((n, 3))
+        frames = np.empty((n, 3, 3))
+        eye = np.eye(3)
+        for j in range(n):
+            p = int(self.parents[j])
+            frames[j] = _mat3_mul(eye if p < 0 else frames[p], _mat3_mul(pre[j], pre[j].T))
+            if p < 0:
+                pos[j] = 0.0 + self.offsets[j]  # the root at the origin
+                continue
+            f = frames[j] if self.convention == "own" else frames[p]
+            o = self.offsets[j]
+            pos[j] = pos[p] + f[:, 0] * o[0] + f[:, 1] * o[1] + f[:, 2] * o[2]
+        return pos
 
     def bone_lengths(self) -> NDArray[np.float64]:
         """Length of each joint's offset, shape (J,)."""

@@ -340,11 +340,6 @@ def held_out_prior(path: str | Path | Motion) -> BodyPrior:
     return BodyPrior.bundled(exclude_subjects={subject_of(path if isinstance(path, Motion) else Path(path))})
 
 
-def scale_skeleton(base: Skeleton, scale: float) -> Skeleton:
-    return Skeleton(base.names, base.parents, base.offsets * scale, base.joint_axes, limits=base.limits,
-                    family=base.family)  # fmt: skip
-
-
 TOE_CLEARANCE_M = 0.03  # height of the canonical toe point (ball of the foot) when it is on the floor
 
 
@@ -366,7 +361,7 @@ def scaled_skeleton(
     lowest = float(np.median(res.joints3d[:, toes, 1].min(axis=1)))
     cy = float(seq.camera.center_world[1])
     scale = (TOE_CLEARANCE_M - cy) / (lowest - cy) if abs(lowest - cy) > 1e-6 else 1.0
-    return scale_skeleton(model.skeleton, float(np.clip(scale, 0.7, 1.3)))
+    return model.skeleton.scaled(float(np.clip(scale, 0.7, 1.3)))
 
 
 def aggregate(results: list[SequenceResult]) -> dict:

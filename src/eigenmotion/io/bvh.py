@@ -221,7 +221,7 @@ def _assemble(path, names, parents, offsets, channels, chan_lines, data, frame_t
         scale = _infer_unit(float(np.ptp(rest, axis=0).max()), path)
     else:
         scale = UNITS[unit] if isinstance(unit, str) else float(unit)
-    skel = Skeleton(tuple(names), np.array(parents), offsets_a * scale, tuple(axes), family="bvh", source_unit=scale)
+    skel = skel.replace(offsets=offsets_a * scale, source_unit=scale)
     return Motion(skel, root_pos * scale, root_rotation, angles, fps=1.0 / frame_time, source=str(path))
 
 

@@ -33,7 +33,6 @@ from ..motion import Motion
 from ..retarget import retarget
 from ..retarget.canonical import canonical_skeleton, mirror_motion
 from ..retarget.families import detect_family
-from ..skeleton import Skeleton
 from .motion_model import MotionModel
 from .pca import PCAMotionModel, sample_phases
 
@@ -276,8 +275,7 @@ def learn(
     pca = PCAMotionModel(n_components=n_components, variance=variance, cyclic=cyc).fit(data)
     offsets = np.mean([canon.skeleton.offsets for _, _, canon, *_ in prepared], axis=0)
     base = prepared[0][2].skeleton if native else canonical_skeleton()
-    skel = Skeleton(base.names, base.parents, offsets, base.joint_axes, base.pre_rotations, base.limits,
-                    base.convention, base.family, base.source_unit, base.source_root_channels)  # fmt: skip
+    skel = base.replace(offsets=offsets)
     training = [
         {"trial": g.trial, "subject": g.subject, "family": g.family, "activity": g.label, "keys": list(g.keys)}
         | ({"mirrored": True} if g.mirrored else {})

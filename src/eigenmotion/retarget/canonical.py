@@ -110,8 +110,7 @@ def mirror_motion(motion: Motion) -> Motion:
     limits = skel.limits[source] if skel.limits is not None else None
     if limits is not None:  # a negated axis has mirrored bounds
         limits = np.where(sign[:, None] > 0, limits, -limits[:, ::-1])
-    mirrored = Skeleton(skel.names, skel.parents, offsets, skel.joint_axes, limits=limits, convention=skel.convention,
-                        family=skel.family)  # fmt: skip
+    mirrored = skel.replace(offsets=offsets, limits=limits)
     root_sign = np.array([1.0 if a == "x" else -1.0 for a in skel.root_axes])
     return Motion(mirrored, motion.root_position * flip, motion.root_rotation * root_sign,
                   motion.angles[:, source] * sign, fps=motion.fps, source=motion.source)  # fmt: skip

@@ -186,7 +186,7 @@ def refine_offsets(
         p = skel.parents[j]
         local = np.einsum("tba,tb->ta", glob[:, p], points[:, j] - points[:, p])
         offsets[j] = (local.sum(0) + prior_frames * skel.offsets[j]) / (len(local) + prior_frames)
-    return Skeleton(skel.names, skel.parents, offsets, skel.joint_axes, limits=skel.limits, family=skel.family)
+    return skel.replace(offsets=offsets)
 
 
 def retarget(

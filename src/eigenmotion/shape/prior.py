@@ -77,8 +77,8 @@ def check_height(height: float, what: str = "height") -> float:
 
 
 def with_offsets(base: Skeleton, offsets: NDArray) -> Skeleton:
-    """``base`` with other rest offsets (joint tree, axes and limits kept)."""
-    return Skeleton(base.names, base.parents, offsets, base.joint_axes, limits=base.limits, family=base.family)
+    """``base`` with other rest offsets (every other field kept)."""
+    return base.replace(offsets=offsets)
 
 
 def offsets_at_stature(offsets: NDArray, height: float) -> NDArray:
