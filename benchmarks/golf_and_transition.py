@@ -18,7 +18,7 @@ import numpy as np
 
 from eigenmotion import data
 from eigenmotion.evaluation import evaluate_sequence
-from eigenmotion.models import learn
+from eigenmotion.pipelines import learn
 from eigenmotion.recognition import StyleClassifier, segment_labels
 
 

@@ -129,7 +129,7 @@ def main() -> int:
         model_path = args.model
         if model_path is None:
             from eigenmotion import data
-            from eigenmotion.models import learn
+            from eigenmotion.pipelines import learn
 
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")

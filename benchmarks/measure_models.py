@@ -18,16 +18,17 @@ import warnings
 
 import numpy as np
 
-from eigenmotion import data
+from eigenmotion import data, load_motion
 from eigenmotion.cycles import detect_cycles
 from eigenmotion.kinematics import forward
-from eigenmotion.models import PCAMotionModel, learn, normalise, prepare_trial
+from eigenmotion.models import PCAMotionModel, normalise, prepare_trial
+from eigenmotion.pipelines import learn
 
 
 def held_out_cycles(trials, n_samples):
     out = []
     for t in trials:
-        canon = prepare_trial(t.path).motion
+        canon = prepare_trial(load_motion(t.path)).motion
         for c in detect_cycles(canon):
             ang = normalise(canon, c, [0.0, 0.5, 1.0], n_samples, True)[0]
             out.append((canon.skeleton, ang))

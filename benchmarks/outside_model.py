@@ -34,7 +34,7 @@ import numpy as np
 
 from eigenmotion import data
 from eigenmotion.evaluation import evaluate_sequence
-from eigenmotion.models import learn
+from eigenmotion.pipelines import learn
 from eigenmotion.tracking import RefineOptions, TrackerOptions
 from eigenmotion.tracking.trust import SCORES, TrustThresholds, classify
 

@@ -22,7 +22,7 @@ import warnings
 
 from eigenmotion import data
 from eigenmotion.evaluation import aggregate, evaluate_sequence
-from eigenmotion.models import learn
+from eigenmotion.pipelines import learn
 from eigenmotion.tracking import RefineOptions, TrackerOptions
 
 TRAIN = ["07_01", "02_01", "08_01", "06_01"]

@@ -21,7 +21,7 @@ import warnings
 
 from eigenmotion import data
 from eigenmotion.evaluation import aggregate, evaluate_sequence
-from eigenmotion.models import learn
+from eigenmotion.pipelines import learn
 
 TRAIN = ["07_01", "02_01", "08_01", "06_01"]
 TEST = ["35_01", "10_04"]

@@ -23,7 +23,7 @@ import pytest
 
 from eigenmotion.cli import main
 from eigenmotion.io import write_camera
-from eigenmotion.models import learn
+from eigenmotion.pipelines import learn
 from tests.conftest import DATA, bundled
 
 SEED = 20260101
@@ -253,9 +253,8 @@ def test_bad_files_get_one_line_naming_them(inputs, tmp_path, capsys, monkeypatc
 def _fast_learn(inp: Inputs, always: bool = False):
     """``learn`` as the commands call it, but the bundled-data default (bench, demo) replaced by
     the tiny model (``always``: every call), and explicit files learned as given."""
-    from eigenmotion.models import MotionModel
-    from eigenmotion.models.learn import LearnReport
-    from eigenmotion.models.learn import learn as real_learn
+    from eigenmotion.models import LearnReport, MotionModel
+    from eigenmotion.pipelines import learn as real_learn
 
     def fake(sources, activity, **kw):
         if always or len(sources) > 5:  # the bundled trials: use the tiny model instead

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from eigenmotion import MotionFileError, data
-from eigenmotion.models import MotionModel, PCAMotionModel, learn
+from eigenmotion.models import MotionModel, PCAMotionModel
+from eigenmotion.pipelines import learn
 
 
 def synthetic(rng, m=3, s=16, d=5, n=40):
@@ -271,3 +272,26 @@ def test_angles_alone_equal_the_pose_in_chunks():
     alpha = rng.normal(size=(50, 3))
     np.testing.assert_allclose(pca.angles(mu, alpha, chunk=7), pca.pose(mu, alpha).pose, rtol=0, atol=1e-13)
     np.testing.assert_allclose(pca.angles(mu, alpha[0], chunk=16), pca.pose(mu, alpha[0]).pose, rtol=0, atol=1e-13)
+
+
+def test_learning_from_motions_equals_learning_from_their_files(walk_model):
+    """The core takes Motions; the file-reading learn above it gives the same model."""
+    from eigenmotion import load_motion
+    from eigenmotion.models import TrainingSegment, learn_motions
+
+    model, report = walk_model
+    motions = [load_motion(data.trial(n).path) for n in ("07_01", "07_02", "08_01", "02_01")]
+    again, rep = learn_motions(motions, "walk")
+    np.testing.assert_array_equal(again.pca.mean_, model.pca.mean_)
+    np.testing.assert_array_equal(again.pca.eigen_motions_, model.pca.eigen_motions_)
+    np.testing.assert_array_equal(again.skeleton.offsets, model.skeleton.offsets)
+    assert again.training == model.training
+    assert all(isinstance(g, TrainingSegment) for g in rep.segments) and len(rep.segments) == len(report.segments)
+    with pytest.raises(TypeError, match="Motions"):
+        learn_motions([data.trial("07_01").path, *motions], "walk")
+
+
+def test_models_learn_is_the_file_reading_learn():
+    from eigenmotion import models, pipelines
+
+    assert models.learn is pipelines.learn

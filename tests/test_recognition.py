@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from eigenmotion import load_motion
-from eigenmotion.models import learn
+from eigenmotion.pipelines import learn
 from eigenmotion.recognition import StyleClassifier, frame_labels, leave_one_trial_out, segment_labels
 from tests.conftest import bundled
 
@@ -134,7 +134,7 @@ def test_held_out_subjects_are_unknown():
     clf = StyleClassifier.from_model(model, reject=True)
 
     def labels(trial):
-        canon = prepare_trial(bundled(trial)).motion
+        canon = prepare_trial(load_motion(bundled(trial))).motion
         return {clf.predict(model.pca.project(normalise(canon, c, model.key_phases, model.n_samples, True)[0])).label
                 for c in detect_cycles(canon)}  # fmt: skip
 

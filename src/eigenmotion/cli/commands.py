@@ -16,7 +16,8 @@ from ..cameras import Camera
 from ..errors import MotionFileError
 from ..evaluation import aggregate, evaluate_sequence
 from ..io import find_motion_files, load_motion, read_camera, write_bvh
-from ..models import MotionModel, learn
+from ..models import MotionModel
+from ..pipelines import learn
 from ..recognition import StyleClassifier, segment_labels
 from ..tracking import RefineOptions, TrackerOptions, outside_model
 from . import checks
@@ -535,7 +536,7 @@ def _recognise(args) -> int:
                 alphas = [res.alpha[0]]
                 how = f"tracked from 2D ({seq.mean_3d_mm:.0f} mm 3D error), one style for the sequence"
             else:
-                canon = prepare_trial(f, native=not model.canonical).motion
+                canon = prepare_trial(load_motion(f), native=not model.canonical).motion
                 try:
                     cuts = detect_cycles(canon) if model.cyclic else [detect_swing(canon)]
                 except CycleDetectionError as exc:

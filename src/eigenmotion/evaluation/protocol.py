@@ -335,7 +335,7 @@ def protocol_inputs(
 def held_out_prior(path: str | Path | Motion) -> BodyPrior:
     """The bundled body prior without the subject of ``path`` (CMU naming), so that the
     subject's own body is unknown to the tracker."""
-    from ..models.learn import subject_of
+    from ..models.training import subject_of
 
     return BodyPrior.bundled(exclude_subjects={subject_of(path if isinstance(path, Motion) else Path(path))})
 

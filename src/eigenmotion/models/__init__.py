@@ -1,19 +1,33 @@
-"""PCA motion models: learning, evaluation psi(mu, alpha), densities, sampling, files."""
+"""PCA motion models: learning, evaluation psi(mu, alpha), densities, sampling, files.
 
-from .learn import LearnReport, Segment, is_cyclic, learn, normalise, prepare_trial
+Learning takes :class:`~eigenmotion.Motion` objects (:func:`learn_motions`); files and folders
+are read by :func:`eigenmotion.pipelines.learn`.
+"""
+
 from .motion_model import MotionModel
 from .pca import PCAMotionModel, PoseEval, sample_phases, spline_weights
+from .training import LearnReport, TrainingSegment, is_cyclic, learn_motions, normalise, prepare_trial
 
 __all__ = [
     "LearnReport",
     "MotionModel",
     "PCAMotionModel",
     "PoseEval",
-    "Segment",
+    "TrainingSegment",
     "is_cyclic",
-    "learn",
+    "learn_motions",
     "normalise",
     "prepare_trial",
     "sample_phases",
     "spline_weights",
 ]
+
+
+def __getattr__(name: str):
+    # ``from eigenmotion.models import learn`` keeps working: the file-reading learn lives a
+    # layer up, with the readers, and is looked up only when asked for
+    if name == "learn":
+        from ..pipelines import learn
+
+        return learn
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -20,8 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..models import MotionModel, PCAMotionModel
-from ..models.learn import LearnReport
+from ..models import LearnReport, MotionModel, PCAMotionModel
 
 UNKNOWN = "unknown"
 

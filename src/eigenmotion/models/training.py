@@ -1,9 +1,10 @@
-"""From raw motion-capture files to a learned motion model.
+"""From motion capture to a learned motion model.
 
-Each trial is read, stripped of an artificial first rest frame, retargeted onto the canonical
-body model, cut into cycles (walk, run) or swings (golf) at detected key postures,
-time-normalised by a piecewise-linear warp and resampled (slerp) to a fixed number of
-samples. PCA of those aligned motions is the model.
+Each trial is stripped of an artificial first rest frame, retargeted onto the canonical body
+model, cut into cycles (walk, run) or swings (golf) at detected key postures, time-normalised
+by a piecewise-linear warp and resampled (slerp) to a fixed number of samples. PCA of those
+aligned motions is the model. The trials are :class:`~eigenmotion.Motion` objects; files and
+folders of them are read by :func:`eigenmotion.pipelines.learn`.
 """
 
 from __future__ import annotations
@@ -28,7 +29,6 @@ from ..cycles import (
     warp_times,
 )
 from ..errors import MotionFileError
-from ..io import find_motion_files, load_motion
 from ..motion import Motion
 from ..retarget import retarget
 from ..retarget.canonical import canonical_skeleton, mirror_motion
@@ -62,8 +62,8 @@ def subject_of(item: Path | Motion) -> str:
 
 
 @dataclass
-class Segment:
-    """One time-normalised training motion."""
+class TrainingSegment:
+    """One cycle or swing of a training trial, time-normalised: a training motion of the model."""
 
     trial: str
     subject: str
@@ -81,7 +81,7 @@ class Segment:
 class LearnReport:
     """What learning did: the segments used, trials skipped (and why), retargeting errors, time."""
 
-    segments: list[Segment] = field(default_factory=list)
+    segments: list[TrainingSegment] = field(default_factory=list)
     skipped: list[tuple[str, str]] = field(default_factory=list)
     retarget_mm: dict[str, list[float]] = field(default_factory=dict)
     seconds: float = 0.0
@@ -127,9 +127,11 @@ class PreparedTrial:
     trimmed: int
 
 
-def prepare_trial(path: Path | Motion, native: bool = False) -> PreparedTrial:
-    """Load (or take), drop an artificial first rest pose, and retarget (unless ``native``)."""
-    raw = path if isinstance(path, Motion) else load_motion(path)
+def prepare_trial(raw: Motion, native: bool = False) -> PreparedTrial:
+    """Drop an artificial first rest pose, and retarget (unless ``native``). A file is read
+    first: ``prepare_trial(eigenmotion.load_motion(path))``."""
+    if not isinstance(raw, Motion):
+        raise TypeError(f"prepare_trial takes a Motion, got {type(raw).__name__} (read files with load_motion)")
     motion = raw.without_leading_rest_frame()
     trimmed = len(raw) - len(motion)
     if native:
@@ -158,8 +160,8 @@ def _given_cuts(keys: list, trimmed: int, cyclic: bool, n_frames: int, where: st
     return cuts
 
 
-def learn(
-    sources: Sequence,
+def learn_motions(
+    trials: Sequence[Motion | Path | tuple[str, Motion | Path]],
     activity: str,
     n_samples: int | None = None,
     variance: float = 0.9,
@@ -169,15 +171,17 @@ def learn(
     key_frames: dict[str, list[list[int]]] | None = None,
     native: bool = False,
     mirror: bool = False,
+    read: Callable[[Path], Motion] | None = None,
 ) -> tuple[MotionModel, LearnReport]:
-    """Learn a motion model from motion-capture files or folders.
+    """Learn a motion model from motion-capture trials.
 
     Parameters
     ----------
-    sources : paths or Motions, or (label, path-or-Motion) pairs
-        Trials (BVH / AMC files, folders of them, or motions already loaded, e.g. by
-        :func:`eigenmotion.io.read_cmu_mat`). A label names the activity of its trials in a
+    trials : Motions, or (label, Motion) pairs
+        The training trials (read by :mod:`eigenmotion.io`, e.g. :func:`eigenmotion.load_motion`
+        or :func:`eigenmotion.io.read_cmu_mat`). A label names the activity of its trials in a
         multi-activity model (``activity="walk+run"``); by default the label is ``activity``.
+        With ``read``, a trial may also be a file path.
     activity : str
         ``walk``, ``run``, ``golf``, ``walk+run``... Cyclic unless told otherwise for unknown names.
     n_samples : int, optional
@@ -197,6 +201,10 @@ def learn(
         motions, and styles free of the training subjects' own left-right asymmetries. Mirrored
         cycles keep their trial's name (so leaving a trial out leaves its mirror out too) and
         are marked ``"mirrored": True`` in the model's training list. Canonical models only.
+    read : callable, optional
+        Turns a trial given as a file path into a Motion, as learning reaches it (one file in
+        memory at a time); a :class:`~eigenmotion.MotionFileError` it raises skips the trial.
+        :func:`eigenmotion.pipelines.learn` passes :func:`eigenmotion.load_motion`.
 
     Warns
     -----
@@ -209,10 +217,10 @@ def learn(
     if n < 4:
         raise ValueError(f"n_samples must be at least 4, got {n}")
     s = n - 1 if cyc else n
-    files: list[tuple[str, Path | Motion]] = []
-    for src in sources:
-        label, item = src if isinstance(src, tuple) else (activity, src)
-        files.extend([(label, item)] if isinstance(item, Motion) else [(label, f) for f in find_motion_files([item])])
+    files: list[tuple[str, Path | Motion]] = [src if isinstance(src, tuple) else (activity, src) for src in trials]
+    unread = [item for _, item in files if not isinstance(item, Motion)]
+    if unread and read is None:
+        raise TypeError(f"trials must be Motions, got {unread[0]!r} (files and folders: eigenmotion.pipelines.learn)")
     report = LearnReport()
     prepared: list[tuple[str, Path | Motion, Motion, str, list[Cycle], bool]] = []
     for i, (label, f) in enumerate(files):
@@ -220,7 +228,12 @@ def learn(
         if progress:
             progress(i, len(files), trial)
         try:
-            prep = prepare_trial(f, native)
+            if isinstance(f, Motion):
+                raw = f
+            else:
+                assert read is not None  # checked above
+                raw = read(f)
+            prep = prepare_trial(raw, native)
             if prep.retarget_mm is not None:
                 report.retarget_mm.setdefault(prep.family, []).append(prep.retarget_mm)
             canon = prep.motion
@@ -260,8 +273,8 @@ def learn(
         for c in cuts:
             angles, rv, fraction = normalise(canon, c, key_phases, s, cyc, contact)
             report.segments.append(
-                Segment(trial_name(f), subject_of(f), family, label, c.keys, angles, rv,
-                        (c.keys[-1] - c.keys[0]) / canon.fps, mirrored, fraction)
+                TrainingSegment(trial_name(f), subject_of(f), family, label, c.keys, angles, rv,
+                                (c.keys[-1] - c.keys[0]) / canon.fps, mirrored, fraction)
             )  # fmt: skip
     if len(report.segments) < 2:
         reasons = "; ".join(why if Path(where).name in why else f"{Path(where).name}: {why}"
