@@ -274,6 +274,16 @@ def test_angles_alone_equal_the_pose_in_chunks():
     np.testing.assert_allclose(pca.angles(mu, alpha[0], chunk=16), pca.pose(mu, alpha[0]).pose, rtol=0, atol=1e-13)
 
 
+def test_a_model_is_frozen(walk_model):
+    from dataclasses import FrozenInstanceError
+
+    model, _ = walk_model
+    with pytest.raises(FrozenInstanceError):
+        model.activity = "run"  # type: ignore[misc]
+    fewer = model.with_components(1)
+    assert fewer.n_components == 1 and model.n_components > 1 and fewer.skeleton is model.skeleton
+
+
 def test_learning_from_motions_equals_learning_from_their_files(walk_model):
     """The core takes Motions; the file-reading learn above it gives the same model."""
     from eigenmotion import load_motion

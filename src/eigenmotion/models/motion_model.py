@@ -20,9 +20,10 @@ FORMAT = "eigenmotion-motion-model"
 FORMAT_VERSION = 2  # 2: any skeleton stored; 1: canonical skeleton implied
 
 
-@dataclass
+@dataclass(frozen=True)
 class MotionModel:
-    """A learned motion model.
+    """A learned motion model (frozen: derive a changed one with :func:`dataclasses.replace`,
+    e.g. :meth:`with_components`).
 
     Attributes
     ----------
@@ -37,6 +38,10 @@ class MotionModel:
     root_velocity : ndarray (M, S, 4) or None
         Optional per-sample root velocity of each training motion (forward, lateral, up in
         m/s in the heading frame, and heading rate in rad/s).
+    durations : ndarray (M,) or None
+        Duration of each training motion (cycle or swing), seconds.
+    training_motions : ndarray (M, S, D) or None
+        The aligned training motions (joint angles, radians) the PCA was fitted to.
     contact : ndarray (M, S, 4) or None
         Per-sample foot contact of each training motion (fraction in [0, 1]) for the points
         :data:`eigenmotion.cycles.CONTACT_POINTS` (left ankle, left toe, right ankle, right toe).
@@ -49,7 +54,7 @@ class MotionModel:
     key_phases: list[float] = field(default_factory=list)
     root_velocity: NDArray | None = None
     durations: NDArray | None = None
-    training_motions: NDArray | None = None  # (M, S, D) the aligned training motions
+    training_motions: NDArray | None = None
     contact: NDArray | None = None
 
     @property
