@@ -14,7 +14,7 @@ import numpy as np
 from .. import data
 from ..cameras import Camera
 from ..errors import MotionFileError
-from ..evaluation import aggregate, evaluate_sequence
+from ..evaluation import SequenceResult, aggregate, evaluate_sequence
 from ..io import find_motion_files, load_motion, read_camera, write_bvh
 from ..models import MotionModel
 from ..pipelines import learn
@@ -253,7 +253,7 @@ def _evaluate(args) -> int:
                   f"outside the model {100 * (seq.outside_model_fraction or 0.0):.0f} %"
                   + (f", re-initialised at frames {seq.reinitialised[:10]}" if seq.reinitialised else ""))  # fmt: skip
             if npz_dir is not None:
-                np.savez(npz_dir / f"{f.name.split('.')[0]}.npz", **seq.arrays)
+                np.savez(npz_dir / f"{f.name.split('.')[0]}.npz", **npz_arrays(seq))
         summary = aggregate(results)
         print(f"mean over {summary['frames']} frames: 2D {summary['mean_2d_px']:.2f} px, 3D {summary['mean_3d_mm']:.1f} mm "
               f"(MPJPE {summary['mpjpe_mm']:.1f}, PA-MPJPE {summary['pa_mpjpe_mm']:.1f}), "
@@ -267,6 +267,17 @@ def _evaluate(args) -> int:
     if written:
         print("\n".join(describe(written)))
     return 0
+
+
+def npz_arrays(seq: SequenceResult) -> dict:
+    """The arrays evaluate writes for a sequence: its arrays, the cameras (JSON) after the pose ``g``."""
+    cameras = {"camera": seq.camera, "camera_true": seq.camera_true}
+    out = {}
+    for key, value in seq.arrays.items():
+        out[key] = value
+        if key == "g":
+            out.update({k: np.array(json.dumps(cam.to_dict())) for k, cam in cameras.items()})
+    return out
 
 
 def _refinement(args) -> RefineOptions | None:
@@ -675,7 +686,7 @@ def _demo(args) -> int:
               f"3D {user.mean_3d_mm:.1f} mm (MPJPE {user.mpjpe_mm:.1f}, PA-MPJPE {user.pa_mpjpe_mm:.1f}); "
               f"{user.frames / user.seconds:.0f} frames/s")  # fmt: skip
         write_bvh(result.motion(), out / f"{test.name}_tracked.bvh")
-        cam = eval_camera(seq)
+        cam = seq.camera
         overlay_strip(cam, result.joints3d, cam.project(seq.arrays["joints3d_true"]), result.skeleton.parents,
                       out / f"{test.name}_overlay.png")  # fmt: skip
         model_report(model, out / "report")
@@ -686,11 +697,6 @@ def _demo(args) -> int:
     )
     print(data.CREDIT)
     return 0
-
-
-def eval_camera(seq) -> Camera:
-    d = json.loads(str(seq.arrays["camera"]))
-    return Camera(np.array(d["K"]), np.array(d["R"]), np.array(d["t"]), d["width"], d["height"])
 
 
 def register_demo(sub) -> None:

@@ -18,7 +18,6 @@ MPJPE and the Procrustes-aligned PA-MPJPE (per frame: rotation, translation and 
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -97,7 +96,8 @@ def virtual_camera(points: NDArray, view: str | float = "side", width: int = 640
 class SequenceResult:
     """One tracked sequence's errors: 2D (px), absolute 3D, pelvis-aligned (MPJPE) and
     Procrustes-aligned (PA-MPJPE) 3D (mm), joint angle (rad); ``inputs`` says what the
-    tracker was given (skeleton, camera) and what it estimated."""
+    tracker was given (skeleton, camera) and what it estimated; ``camera`` is the camera the
+    result is expressed with (estimated or given), ``camera_true`` the protocol's."""
 
     path: str
     frames: int
@@ -112,6 +112,8 @@ class SequenceResult:
     mpjpe_mm: float = float("nan")
     pa_mpjpe_mm: float = float("nan")
     inputs: dict = field(default_factory=dict)
+    camera: Camera = field(kw_only=True, repr=False)
+    camera_true: Camera = field(kw_only=True, repr=False)
 
     def summary(self) -> dict:
         return {k: getattr(self, k) for k in ("path", "frames", "fps", "mean_2d_px", "mean_3d_mm", "mpjpe_mm",
@@ -223,8 +225,7 @@ def score(
     eang = joint_angle_error(skel, g_true, truth_canon.angles, result.g, result.angles)
     names = [FAMILY_MAPS[seq.family][c] for c in CANONICAL_JOINTS]
     arrays = {"joint_names": np.array(names), "joints3d": result.joints3d, "joints3d_true": truth,
-              "alpha": result.alpha, "mu": result.mu, "g": result.g, "camera": np.array(json.dumps(used.to_dict())),
-              "camera_true": np.array(json.dumps(cam.to_dict()))}  # fmt: skip
+              "alpha": result.alpha, "mu": result.mu, "g": result.g}  # fmt: skip
     if outside is not None:
         arrays["outside_model"] = outside.outside_model
         arrays.update({f"trust_{k}": v for k, v in outside.scores.items()})
@@ -232,6 +233,7 @@ def score(
         seq.path, seq.n_frames, seq.fps, float(e2d.mean()), float(e_abs.mean() * 1000), float(eang.mean()), seconds,
         result.reinitialised, outside.outside_model_fraction if outside is not None else None, arrays,
         float(e_rel.mean() * 1000), float(e_pa.mean() * 1000), dict(inputs or {}),
+        camera=used, camera_true=cam,
     )  # fmt: skip
 
 
