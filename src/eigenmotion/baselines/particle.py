@@ -23,16 +23,17 @@ from ..tracking.window import TrackResult
 
 @dataclass(frozen=True)
 class ParticleOptions:
-    """Particle count, annealing layers (1 = Condensation), diffusion and likelihood temperature."""
+    """Settings of :func:`track_particles`; the diffusion sds are per frame and layer (the
+    initial particles spread three times as far)."""
 
-    particles: int = 500
-    layers: int = 1
-    temperature: float = 20.0
-    sigma_alpha: float = 0.05
-    sigma_mu: float = 0.004
-    sigma_root_m: float = 0.01
-    sigma_root_rad: float = 0.02
-    anneal_shrink: float = 0.6
+    particles: int = 500  # particles, the same number every frame
+    layers: int = 1  # annealing layers per frame; 1: Condensation
+    temperature: float = 20.0  # T of the likelihood exp(-F_obs / (2 T)), units of F_obs (px^2 for 2D joints)
+    sigma_alpha: float = 0.05  # sd of the first style coefficient; of the k-th: times sqrt(lambda_k / lambda_1)
+    sigma_mu: float = 0.004  # sd of the phase mu, cycles (cyclic) or fractions of the motion
+    sigma_root_m: float = 0.01  # sd of each root position coordinate, metres
+    sigma_root_rad: float = 0.02  # sd of each root rotation angle, radians
+    anneal_shrink: float = 0.6  # factor on every diffusion sd from one annealing layer to the next
 
 
 def _energy(model: MotionModel, skel: Skeleton, terms: Sequence, t: int, states: NDArray) -> NDArray:

@@ -21,6 +21,8 @@ from numpy.typing import NDArray
 
 @dataclass(frozen=True)
 class FollowOptions:
+    """When a detection is taken for the person followed (see the module notes)."""
+
     max_jump: float = 0.2  # body sizes, between consecutive accepted frames
     max_speed: float = 3.0  # body sizes per second, added for the time since the last accepted frame
     max_scale: float = 1.5  # factor by which the body's size may change
