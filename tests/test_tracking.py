@@ -126,7 +126,7 @@ def test_fast_cameras_are_tracked_at_the_window_rate_and_interpolated():
 def test_golf_phase_from_the_2d_hand_track():
     from eigenmotion import data
     from eigenmotion.evaluation.protocol import synthetic_sequence
-    from eigenmotion.models import learn
+    from eigenmotion.pipelines import learn
 
     swings = data.select("golf")
     model, _ = learn([t.path for t in swings if t.name != "64_03"], "golf")
@@ -145,7 +145,7 @@ def test_golf_phase_from_the_2d_hand_track():
 def test_mean_skeleton_scale_is_estimated_from_the_floor():
     from eigenmotion import data
     from eigenmotion.evaluation.protocol import scaled_skeleton, synthetic_sequence
-    from eigenmotion.models import learn
+    from eigenmotion.pipelines import learn
 
     model, _ = learn([data.trial(n).path for n in ("07_02", "08_01", "02_01")], "walk")
     seq = synthetic_sequence(data.trial("35_01").path, every=4)

@@ -22,12 +22,3 @@ __all__ = [
     "spline_weights",
 ]
 
-
-def __getattr__(name: str):
-    # ``from eigenmotion.models import learn`` keeps working: the file-reading learn lives a
-    # layer up, with the readers, and is looked up only when asked for
-    if name == "learn":
-        from ..pipelines import learn
-
-        return learn
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
