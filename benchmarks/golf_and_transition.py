@@ -34,8 +34,10 @@ def main() -> None:
         model, rep = learn([t.path for t in swings if t.name != held.name], "golf")
         seq, _ = evaluate_sequence(model, held.path, every=args.every)
         out["golf"].append({"trial": held.name, "m": model.n_components, **seq.summary()})
-        print(f"golf {held.name} (model of {len(rep.segments)} swings, m={model.n_components}): "
-              f"2D {seq.mean_2d_px:.2f} px, 3D {seq.mean_3d_mm:.1f} mm, angle {seq.mean_angle_rad:.3f} rad")  # fmt: skip
+        print(
+            f"golf {held.name} (model of {len(rep.segments)} swings, m={model.n_components}): "
+            f"2D {seq.mean_2d_px:.2f} px, 3D {seq.mean_3d_mm:.1f} mm, angle {seq.mean_angle_rad:.3f} rad"
+        )
     g = out["golf"]
     print(f"golf mean: 3D {np.mean([r['mean_3d_mm'] for r in g]):.1f} mm over {len(g)} held-out swings")
     sources = [("walk", t.path) for t in data.select("walk") if t.subject in {"02", "06", "07", "08"}]
@@ -45,13 +47,19 @@ def main() -> None:
     clf = StyleClassifier.from_model(model, by="activity")
     per_frame = [clf.predict(a).label for a in res.alpha]
     segments = segment_labels(clf, res.alpha, res.fps)
-    out["transition"] = {"m": model.n_components, **seq.summary(), "activity_per_frame": per_frame,
-                         "segments": [[s.label, s.start, s.end] for s in segments]}  # fmt: skip
+    out["transition"] = {
+        "m": model.n_components,
+        **seq.summary(),
+        "activity_per_frame": per_frame,
+        "segments": [[s.label, s.start, s.end] for s in segments],
+    }
     changes = [i for i in range(1, len(per_frame)) if per_frame[i] != per_frame[i - 1]]
-    print(f"walk-to-run 127_04 with the walk+run model (m={model.n_components}): 2D {seq.mean_2d_px:.2f} px, "
-          f"3D {seq.mean_3d_mm:.1f} mm; nearest activity per frame starts '{per_frame[0]}', ends '{per_frame[-1]}', "
-          f"changes at frames {changes[:10]}; segmented: "
-          + ", ".join(f"{s.label} {s.start}-{s.end - 1}" for s in segments))  # fmt: skip
+    print(
+        f"walk-to-run 127_04 with the walk+run model (m={model.n_components}): 2D {seq.mean_2d_px:.2f} px, "
+        f"3D {seq.mean_3d_mm:.1f} mm; nearest activity per frame starts '{per_frame[0]}', ends '{per_frame[-1]}', "
+        f"changes at frames {changes[:10]}; segmented: "
+        + ", ".join(f"{s.label} {s.start}-{s.end - 1}" for s in segments)
+    )
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(out, fh, indent=2)

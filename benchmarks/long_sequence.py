@@ -157,13 +157,18 @@ def main() -> int:
             row = json.loads(done.stdout.strip().splitlines()[-1])
             rows.append(row)
             growth = row["peak_after_window_mb"] - row["rss_before_mb"]
-            print(f"{n:>7d} frames: window tracker {row['window_fps']:.0f} frames/s; RSS {row['rss_before_mb']:.0f} MB "
-                  f"before tracking (the sampled sequence and its keypoints in memory), peak while tracking "
-                  f"{row['peak_after_window_mb']:.0f} MB (+{growth:.1f} MB, {growth * 2**20 / n:.0f} bytes/frame; "
-                  f"the outputs hold {row['output_bytes_per_frame']} bytes/frame)"
-                  + (f"; refinement {row['refine_fps']:.0f} frames/s, peak {row['peak_refine_mb']:.0f} MB"
-                     if args.refine else "")
-                  + ("" if row["peak_reset"] else " [peak not resettable: includes the compilation]"))  # fmt: skip
+            print(
+                f"{n:>7d} frames: window tracker {row['window_fps']:.0f} frames/s; RSS {row['rss_before_mb']:.0f} MB "
+                f"before tracking (the sampled sequence and its keypoints in memory), peak while tracking "
+                f"{row['peak_after_window_mb']:.0f} MB (+{growth:.1f} MB, {growth * 2**20 / n:.0f} bytes/frame; "
+                f"the outputs hold {row['output_bytes_per_frame']} bytes/frame)"
+                + (
+                    f"; refinement {row['refine_fps']:.0f} frames/s, peak {row['peak_refine_mb']:.0f} MB"
+                    if args.refine
+                    else ""
+                )
+                + ("" if row["peak_reset"] else " [peak not resettable: includes the compilation]")
+            )
             sys.stdout.flush()
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=2))

@@ -60,23 +60,38 @@ def main() -> None:
     jogs35 = [("run", m) for a, m in data.subject35_walks_and_jogs() if a == "run"]
     run_test = {"02"}
     setups = {
-        "walk": ([t.path for t in data.select("walk") if t.subject not in walk_test], "walk",
-                 [t for t in data.select("walk") if t.subject in walk_test]),
-        "run": ([t.path for t in data.select("run") if t.subject not in run_test | {"35"}] + jogs35, "run",
-                [t for t in data.select("run") if t.subject in run_test]),
-        "walk+run": ([("walk", t.path) for t in data.select("walk") if t.subject not in walk_test]
-                     + [("run", t.path) for t in data.select("run") if t.subject not in run_test | {"35"}] + jogs35,
-                     "walk+run", []),
-    }  # fmt: skip
+        "walk": (
+            [t.path for t in data.select("walk") if t.subject not in walk_test],
+            "walk",
+            [t for t in data.select("walk") if t.subject in walk_test],
+        ),
+        "run": (
+            [t.path for t in data.select("run") if t.subject not in run_test | {"35"}] + jogs35,
+            "run",
+            [t for t in data.select("run") if t.subject in run_test],
+        ),
+        "walk+run": (
+            [("walk", t.path) for t in data.select("walk") if t.subject not in walk_test]
+            + [("run", t.path) for t in data.select("run") if t.subject not in run_test | {"35"}]
+            + jogs35,
+            "walk+run",
+            [],
+        ),
+    }
     report = {}
     for name, (sources, activity, test) in setups.items():
         start = time.perf_counter()
         model, rep = learn(sources, activity)
         seconds = time.perf_counter() - start
         q = model.pca.q()[:10]
-        entry = {"motions": len(rep.segments), "subjects": sorted({g.subject for g in rep.segments}),
-                 "m_default": model.n_components, "Q": [float(v) for v in q], "learn_seconds": seconds,
-                 "skipped": len(rep.skipped)}  # fmt: skip
+        entry = {
+            "motions": len(rep.segments),
+            "subjects": sorted({g.subject for g in rep.segments}),
+            "m_default": model.n_components,
+            "Q": [float(v) for v in q],
+            "learn_seconds": seconds,
+            "skipped": len(rep.skipped),
+        }
         if test:
             cycles = held_out_cycles(test, model.n_samples)
             # every eigen-motion of the same training data, to sweep m past the default
@@ -84,8 +99,10 @@ def main() -> None:
             entry["held_out_cycles"] = len(cycles)
             entry["reconstruction"] = recon_errors(full, cycles, range(0, min(11, len(full.eigenvalues_) + 1)))
         report[name] = entry
-        print(f"{name}: {entry['motions']} motions of subjects {entry['subjects']} ({entry['skipped']} trials skipped), "
-              f"default m={entry['m_default']}, learned in {seconds:.1f} s")  # fmt: skip
+        print(
+            f"{name}: {entry['motions']} motions of subjects {entry['subjects']} ({entry['skipped']} trials skipped), "
+            f"default m={entry['m_default']}, learned in {seconds:.1f} s"
+        )
         print("  Q(m) m=1..10: " + " ".join(f"{v:.3f}" for v in q))
         for row in entry.get("reconstruction", []):
             print(

@@ -62,11 +62,22 @@ def training_scores(every: int) -> list[dict]:
         model = walk_model(set(TRAINING_SUBJECTS) - {subject})
         for trial in data.select("walk", subjects={subject}):
             seq, scores = run(model, trial.path, every)
-            rows.append({"subject": subject, "trial": trial.name, "frames": seq.frames, "fps": seq.fps,
-                         "mean_3d_mm": seq.mean_3d_mm, "scores": scores})  # fmt: skip
-            print(f"  {subject} {trial.name}: {seq.frames} frames, 3D {seq.mean_3d_mm:.1f} mm, "
-                  f"{len(seq.reinitialised)} restarts, q99 "
-                  + " ".join(f"{k} {np.nanquantile(scores[k], 0.99):.2f}" for k in SCORES), flush=True)  # fmt: skip
+            rows.append(
+                {
+                    "subject": subject,
+                    "trial": trial.name,
+                    "frames": seq.frames,
+                    "fps": seq.fps,
+                    "mean_3d_mm": seq.mean_3d_mm,
+                    "scores": scores,
+                }
+            )
+            print(
+                f"  {subject} {trial.name}: {seq.frames} frames, 3D {seq.mean_3d_mm:.1f} mm, "
+                f"{len(seq.reinitialised)} restarts, q99 "
+                + " ".join(f"{k} {np.nanquantile(scores[k], 0.99):.2f}" for k in SCORES),
+                flush=True,
+            )
     return rows
 
 
@@ -86,19 +97,28 @@ def calibrate(every: int, out: dict) -> TrustThresholds:
     rows = training_scores(every)
     thr = thresholds_from(rows)
     good = sum(r["mean_3d_mm"] < TRACKED_MM for r in rows)
-    print(f"calibration: {good} of {len(rows)} training walks tracked within {TRACKED_MM:g} mm; thresholds "
-          + ", ".join(f"{k}={thr.of(k):g}" for k in SCORES))  # fmt: skip
+    print(
+        f"calibration: {good} of {len(rows)} training walks tracked within {TRACKED_MM:g} mm; thresholds "
+        + ", ".join(f"{k}={thr.of(k):g}" for k in SCORES)
+    )
     for r in rows:  # the training walks' own flags under these thresholds (leave-one-subject-out)
         r["outside_model_fraction"] = classify(r["scores"], r["fps"], thr).outside_model_fraction
     for subject in TRAINING_SUBJECTS:
         mine = [r for r in rows if r["subject"] == subject]
-        print(f"  training {subject}: " + ", ".join(
-            f"{r['trial']} {100 * r['outside_model_fraction']:.0f} % ({r['mean_3d_mm']:.0f} mm)" for r in mine))  # fmt: skip
+        print(
+            f"  training {subject}: "
+            + ", ".join(
+                f"{r['trial']} {100 * r['outside_model_fraction']:.0f} % ({r['mean_3d_mm']:.0f} mm)" for r in mine
+            )
+        )
     out["calibration"] = {
-        "every": every, "quantile": QUANTILE, "margin": MARGIN, "tracked_mm": TRACKED_MM,
+        "every": every,
+        "quantile": QUANTILE,
+        "margin": MARGIN,
+        "tracked_mm": TRACKED_MM,
         "thresholds": {k: thr.of(k) for k in SCORES},
         "training": [{k: v for k, v in r.items() if k != "scores"} for r in rows],
-    }  # fmt: skip
+    }
     return thr
 
 
@@ -129,12 +149,25 @@ def targets(every: int, thresholds: TrustThresholds | None, out: dict, only: str
             frac = res.outside_model_fraction if res is not None else seq.outside_model_fraction
             name = Path(str(seq.path)).name.split(".")[0]
             reasons = res.reasons() if res is not None else {}
-            rows.append({"sequence": name, "frames": seq.frames, "fps": seq.fps, "outside_model_fraction": frac,
-                         "mean_3d_mm": seq.mean_3d_mm, "reinitialised": len(seq.reinitialised)})  # fmt: skip
-            print(f"  {group:16s} {name:12s} {seq.frames:4d} frames at {seq.fps:g} fps: outside {100 * frac:5.1f} %"
-                  f" (3D {seq.mean_3d_mm:.0f} mm, {len(seq.reinitialised)} restarts"
-                  + (", " + " ".join(f"{k} {100 * v:.0f}%" for k, v in reasons.items()) if reasons else "") + ")"
-                  + "  median " + " ".join(f"{k} {np.nanmedian(scores[k]):.2f}" for k in SCORES), flush=True)  # fmt: skip
+            rows.append(
+                {
+                    "sequence": name,
+                    "frames": seq.frames,
+                    "fps": seq.fps,
+                    "outside_model_fraction": frac,
+                    "mean_3d_mm": seq.mean_3d_mm,
+                    "reinitialised": len(seq.reinitialised),
+                }
+            )
+            print(
+                f"  {group:16s} {name:12s} {seq.frames:4d} frames at {seq.fps:g} fps: outside {100 * frac:5.1f} %"
+                f" (3D {seq.mean_3d_mm:.0f} mm, {len(seq.reinitialised)} restarts"
+                + (", " + " ".join(f"{k} {100 * v:.0f}%" for k, v in reasons.items()) if reasons else "")
+                + ")"
+                + "  median "
+                + " ".join(f"{k} {np.nanmedian(scores[k]):.2f}" for k in SCORES),
+                flush=True,
+            )
         total = sum(r["frames"] for r in rows)
         frac = sum(r["outside_model_fraction"] * r["frames"] for r in rows) / max(total, 1)
         print(f"{group}: {100 * frac:.1f} % of {total} frames outside the model")
@@ -143,9 +176,24 @@ def targets(every: int, thresholds: TrustThresholds | None, out: dict, only: str
 
 # OpenPose BODY_25B (COCO-17's order, then 17 neck, 18 head top, 19-21 left big toe / small toe /
 # heel, 22-24 right) -> canonical joints; the pelvis is the middle of the hips
-BODY25B = {0: "head", 17: "chest", 5: "l_shoulder", 6: "r_shoulder", 7: "l_elbow", 8: "r_elbow", 9: "l_wrist",
-           10: "r_wrist", 11: "l_hip", 12: "r_hip", 13: "l_knee", 14: "r_knee", 15: "l_ankle", 16: "r_ankle",
-           19: "l_toe", 22: "r_toe"}  # fmt: skip
+BODY25B = {
+    0: "head",
+    17: "chest",
+    5: "l_shoulder",
+    6: "r_shoulder",
+    7: "l_elbow",
+    8: "r_elbow",
+    9: "l_wrist",
+    10: "r_wrist",
+    11: "l_hip",
+    12: "r_hip",
+    13: "l_knee",
+    14: "r_knee",
+    15: "l_ankle",
+    16: "r_ankle",
+    19: "l_toe",
+    22: "r_toe",
+}
 Z_UP_TO_Y_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # (x, y, z)_Y-up = (x, z, -y)_Z-up
 
 
@@ -195,12 +243,25 @@ def real_capture(root: Path, out: dict, model) -> None:
         head, pelvis = result.joints3d[:, 12, 1], result.joints3d[:, 0, 1]  # canonical head, pelvis
         upright = float(np.mean(head > pelvis))
         floor = float(np.median(result.joints3d[:, [4, 8], 1].min(axis=1)))  # lower toe's height, median
-        rows.append({"camera": cam.name, "frames": n, "fps": 60.0, "outside_model_fraction": flags.outside_model_fraction,
-                     "restarts": len(result.reinitialised), "upright_fraction": upright, "toe_height_m": floor})  # fmt: skip
-        print(f"  real balancing   {cam.name:12s} {n:4d} frames at 60 fps: outside {100 * flags.outside_model_fraction:5.1f} %"
-              f" ({len(result.reinitialised)} restarts, head above pelvis in {100 * upright:.0f} % of frames, "
-              f"lower toe at y = {floor:.2f} m, {time.perf_counter() - started:.0f} s; " + " ".join(f"{k} {100 * v:.0f}%" for k, v in flags.reasons().items())
-              + ")", flush=True)  # fmt: skip
+        rows.append(
+            {
+                "camera": cam.name,
+                "frames": n,
+                "fps": 60.0,
+                "outside_model_fraction": flags.outside_model_fraction,
+                "restarts": len(result.reinitialised),
+                "upright_fraction": upright,
+                "toe_height_m": floor,
+            }
+        )
+        print(
+            f"  real balancing   {cam.name:12s} {n:4d} frames at 60 fps: outside {100 * flags.outside_model_fraction:5.1f} %"
+            f" ({len(result.reinitialised)} restarts, head above pelvis in {100 * upright:.0f} % of frames, "
+            f"lower toe at y = {floor:.2f} m, {time.perf_counter() - started:.0f} s; "
+            + " ".join(f"{k} {100 * v:.0f}%" for k, v in flags.reasons().items())
+            + ")",
+            flush=True,
+        )
     total = sum(r["frames"] for r in rows)
     frac = sum(r["outside_model_fraction"] * r["frames"] for r in rows) / max(total, 1)
     print(f"real balancing: {100 * frac:.1f} % of {total} frames outside the model")

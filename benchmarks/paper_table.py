@@ -60,18 +60,34 @@ def main() -> None:
             entry = {}
             fps = []
             for group, trials in (("training", TRAIN), ("held_out", TEST)):
-                res = [evaluate_sequence(model, data.trial(t).path, TrackerOptions(**opt), joints=joints, noise_px=noise,
-                                         drop=drop, every=args.every, refinement=refinement)[0] for t in trials]  # fmt: skip
+                res = [
+                    evaluate_sequence(
+                        model,
+                        data.trial(t).path,
+                        TrackerOptions(**opt),
+                        joints=joints,
+                        noise_px=noise,
+                        drop=drop,
+                        every=args.every,
+                        refinement=refinement,
+                    )[0]
+                    for t in trials
+                ]
                 agg = aggregate(res)
                 entry[group] = agg
                 fps.append(agg["tracking_fps"])
             table[f"{name} ({mode})"] = entry
             tr, te = entry["training"], entry["held_out"]
             label = f"{name} ({mode})"
-            print(f"{label:34s}| {tr['mean_2d_px']:13.2f} {tr['mean_3d_mm']:7.1f} {tr['mean_angle_rad']:10.3f}     "
-                  f"| {te['mean_2d_px']:13.2f} {te['mean_3d_mm']:7.1f} {te['mean_angle_rad']:10.3f}     | {min(fps):.0f}")  # fmt: skip
-            per_seq = " ".join(f"{r['path'].split('/')[-1].split('.')[0]} {r['mean_3d_mm']:.1f}"
-                               for g in ("training", "held_out") for r in entry[g]["sequences"])  # fmt: skip
+            print(
+                f"{label:34s}| {tr['mean_2d_px']:13.2f} {tr['mean_3d_mm']:7.1f} {tr['mean_angle_rad']:10.3f}     "
+                f"| {te['mean_2d_px']:13.2f} {te['mean_3d_mm']:7.1f} {te['mean_angle_rad']:10.3f}     | {min(fps):.0f}"
+            )
+            per_seq = " ".join(
+                f"{r['path'].split('/')[-1].split('.')[0]} {r['mean_3d_mm']:.1f}"
+                for g in ("training", "held_out")
+                for r in entry[g]["sequences"]
+            )
             print(f"{'':34s}  per sequence (mm): {per_seq}")
     if args.loso:
         # leave one walking subject out: a model from the other five subjects tracks its walk
@@ -84,8 +100,10 @@ def main() -> None:
             online, _ = evaluate_sequence(fold, trial.path, TrackerOptions(), every=args.every, refinement=None)
             res, _ = evaluate_sequence(fold, trial.path, TrackerOptions(), every=args.every)
             loso[trial.name] = {"online": online.summary(), "refined": res.summary()}
-            print(f"  {trial.name}: online 3D {online.mean_3d_mm:.1f} mm; refined 2D {res.mean_2d_px:.2f} px, "
-                  f"3D {res.mean_3d_mm:.1f} mm, {res.mean_angle_rad:.3f} rad")  # fmt: skip
+            print(
+                f"  {trial.name}: online 3D {online.mean_3d_mm:.1f} mm; refined 2D {res.mean_2d_px:.2f} px, "
+                f"3D {res.mean_3d_mm:.1f} mm, {res.mean_angle_rad:.3f} rad"
+            )
         table["leave_one_subject_out"] = loso
         for mode in ("online", "refined"):
             mean = sum(r[mode]["mean_3d_mm"] for r in loso.values()) / len(loso)

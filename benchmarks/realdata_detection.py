@@ -40,12 +40,28 @@ DEFAULT = REPO.parent / "shared" / "realdata" / "pose2sim-balancing"
 
 # MediaPipe Pose landmark -> OpenPose BODY_25B keypoint, for the joints both have
 COMMON = {
-    "nose": (0, 0), "l_eye": (2, 1), "r_eye": (5, 2), "l_ear": (7, 3), "r_ear": (8, 4),
-    "l_shoulder": (11, 5), "r_shoulder": (12, 6), "l_elbow": (13, 7), "r_elbow": (14, 8),
-    "l_wrist": (15, 9), "r_wrist": (16, 10), "l_hip": (23, 11), "r_hip": (24, 12),
-    "l_knee": (25, 13), "r_knee": (26, 14), "l_ankle": (27, 15), "r_ankle": (28, 16),
-    "l_heel": (29, 21), "r_heel": (30, 24), "l_big_toe": (31, 19), "r_big_toe": (32, 22),
-}  # fmt: skip
+    "nose": (0, 0),
+    "l_eye": (2, 1),
+    "r_eye": (5, 2),
+    "l_ear": (7, 3),
+    "r_ear": (8, 4),
+    "l_shoulder": (11, 5),
+    "r_shoulder": (12, 6),
+    "l_elbow": (13, 7),
+    "r_elbow": (14, 8),
+    "l_wrist": (15, 9),
+    "r_wrist": (16, 10),
+    "l_hip": (23, 11),
+    "r_hip": (24, 12),
+    "l_knee": (25, 13),
+    "r_knee": (26, 14),
+    "l_ankle": (27, 15),
+    "r_ankle": (28, 16),
+    "l_heel": (29, 21),
+    "r_heel": (30, 24),
+    "l_big_toe": (31, 19),
+    "r_big_toe": (32, 22),
+}
 GROUPS = ["nose", "eye", "ear", "shoulder", "elbow", "wrist", "hip", "knee", "ankle", "heel", "big_toe"]
 OP_CONF, MP_VIS = 0.3, 0.5
 OFFSETS = range(-5, 6)
@@ -147,27 +163,44 @@ def main() -> int:
         best = min(by_offset, key=lambda k: by_offset[k][0])
         dists, frames, other = pair_distances(mp_px, mp_vis, op, best)
         per_joint = {name: median_or_nan(d) for name, d in zip(COMMON, dists, strict=True)}
-        groups = {g: median_or_nan([x for name, d in zip(COMMON, dists, strict=True) if name.endswith(g) for x in d])
-                  for g in GROUPS}  # fmt: skip
-        results.append({
-            "camera": cam, "frames": det.frames, "image_size": list(det.image_size),
-            "mediapipe_rate": det.rate, "mediapipe_missing": det.missing_frames, "rejected": det.rejected_frames,
-            "swapped": det.swapped_frames,
-            "openpose_files": n_files, "openpose_numbered": len(op),
-            "openpose_rate": sum(1 for p in op.values() if p) / max(len(op), 1),
-            "ms_per_frame_median": float(np.median(timed.ms[1:])), "ms_first_frame": timed.ms[0],
-            "offset": best, "offset_medians_px": {k: round(v[0], 2) for k, v in by_offset.items()},
-            "frames_compared": frames, "nearest_not_most_confident": other,
-            "median_px": median_or_nan([x for d in dists for x in d]),
-            "median_px_per_joint": per_joint, "median_px_per_group": groups,
-        })  # fmt: skip
+        groups = {
+            g: median_or_nan([x for name, d in zip(COMMON, dists, strict=True) if name.endswith(g) for x in d])
+            for g in GROUPS
+        }
+        results.append(
+            {
+                "camera": cam,
+                "frames": det.frames,
+                "image_size": list(det.image_size),
+                "mediapipe_rate": det.rate,
+                "mediapipe_missing": det.missing_frames,
+                "rejected": det.rejected_frames,
+                "swapped": det.swapped_frames,
+                "openpose_files": n_files,
+                "openpose_numbered": len(op),
+                "openpose_rate": sum(1 for p in op.values() if p) / max(len(op), 1),
+                "ms_per_frame_median": float(np.median(timed.ms[1:])),
+                "ms_first_frame": timed.ms[0],
+                "offset": best,
+                "offset_medians_px": {k: round(v[0], 2) for k, v in by_offset.items()},
+                "frames_compared": frames,
+                "nearest_not_most_confident": other,
+                "median_px": median_or_nan([x for d in dists for x in d]),
+                "median_px_per_joint": per_joint,
+                "median_px_per_group": groups,
+            }
+        )
         r = results[-1]
-        print(f"{cam}: {det.frames} frames {det.image_size[0]}x{det.image_size[1]}, "
-              f"{r['ms_per_frame_median']:.1f} ms/frame (first {r['ms_first_frame']:.0f} ms), {det.summary()}",
-              file=sys.stderr)  # fmt: skip
+        print(
+            f"{cam}: {det.frames} frames {det.image_size[0]}x{det.image_size[1]}, "
+            f"{r['ms_per_frame_median']:.1f} ms/frame (first {r['ms_first_frame']:.0f} ms), {det.summary()}",
+            file=sys.stderr,
+        )
 
-    print(f"\nMediaPipe Pose ({'image' if args.static else 'video'} mode) against OpenPose BODY_25B, "
-          f"Pose2Sim balancing capture (median pixel distance; OpenPose conf >= {OP_CONF}, MediaPipe visibility >= {MP_VIS})")  # fmt: skip
+    print(
+        f"\nMediaPipe Pose ({'image' if args.static else 'video'} mode) against OpenPose BODY_25B, "
+        f"Pose2Sim balancing capture (median pixel distance; OpenPose conf >= {OP_CONF}, MediaPipe visibility >= {MP_VIS})"
+    )
     print("\nalignment: OpenPose file N <-> video frame N + offset, overall median px per offset")
     print("camera  files  " + " ".join(f"{k:>+6d}" for k in OFFSETS) + "   best")
     for r in results:
@@ -179,17 +212,23 @@ def main() -> int:
     )
     for r in results:
         groups = " ".join(f"{r['median_px_per_group'][g]:8.1f}" for g in GROUPS)
-        print(f"{r['camera']:<7} {r['frames']:>6}  {100 * r['mediapipe_rate']:6.1f}%  {100 * r['openpose_rate']:6.1f}%  "
-              f"{r['ms_per_frame_median']:8.1f}  {r['offset']:>+6d}  {r['frames_compared']:>8}  {r['median_px']:7.1f}  {groups}")  # fmt: skip
+        print(
+            f"{r['camera']:<7} {r['frames']:>6}  {100 * r['mediapipe_rate']:6.1f}%  {100 * r['openpose_rate']:6.1f}%  "
+            f"{r['ms_per_frame_median']:8.1f}  {r['offset']:>+6d}  {r['frames_compared']:>8}  {r['median_px']:7.1f}  {groups}"
+        )
     for r in results:
         if r["mediapipe_missing"]:
-            print(f"{r['camera']}: MediaPipe frames without an accepted detection {r['mediapipe_missing']} "
-                  f"(rejected as jumps {r['rejected']})")  # fmt: skip
+            print(
+                f"{r['camera']}: MediaPipe frames without an accepted detection {r['mediapipe_missing']} "
+                f"(rejected as jumps {r['rejected']})"
+            )
         if r["swapped"]:
             print(f"{r['camera']}: MediaPipe's left and right swapped back in frames {r['swapped']}")
         if r["nearest_not_most_confident"]:
-            print(f"{r['camera']}: in {r['nearest_not_most_confident']} frames the OpenPose person nearest to "
-                  "MediaPipe's is not OpenPose's most confident one")  # fmt: skip
+            print(
+                f"{r['camera']}: in {r['nearest_not_most_confident']} frames the OpenPose person nearest to "
+                "MediaPipe's is not OpenPose's most confident one"
+            )
     if args.track:
         tracked = track_cameras(args.track, args.realdata, args.save, videos, results)
         print("\nmonocular tracking from the MediaPipe keypoints (" + str(args.track) + ")")
@@ -217,14 +256,32 @@ def track_cameras(model: Path, realdata: Path, out: Path, videos: list[Path], re
         y_up = Camera(cam.K, cam.R_cam_world @ to_y_up.T, cam.t_cam_world, w, h, dist=cam.dist, name=cam.name)
         cam_file = write_camera(out / f"{video.stem}_camera_y_up.json", y_up)
         prefix = out / video.stem
-        args = ["track", str(model), "--keypoints", str(out / f"{video.stem}_mediapipe33.json"),
-                "--camera", str(cam_file), "--video", str(video), "--fps", "60", "-o", str(prefix)]  # fmt: skip
+        args = [
+            "track",
+            str(model),
+            "--keypoints",
+            str(out / f"{video.stem}_mediapipe33.json"),
+            "--camera",
+            str(cam_file),
+            "--video",
+            str(video),
+            "--fps",
+            "60",
+            "-o",
+            str(prefix),
+        ]
         if cli(args) != 0:
             raise SystemExit(f"tracking {video.stem} failed")
         summary = json.loads(prefix.with_suffix(".json").read_text())
-        tracked.append({"camera": video.stem, "frames": summary["frames"], "mean_cost_px2": summary["mean_cost_px2"],
-                        "restarts": len(summary["reinitialised_frames"]),
-                        "overlay": str(prefix.with_name(prefix.name + "_overlay.mp4"))})  # fmt: skip
+        tracked.append(
+            {
+                "camera": video.stem,
+                "frames": summary["frames"],
+                "mean_cost_px2": summary["mean_cost_px2"],
+                "restarts": len(summary["reinitialised_frames"]),
+                "overlay": str(prefix.with_name(prefix.name + "_overlay.mp4")),
+            }
+        )
     return tracked
 
 

@@ -43,8 +43,10 @@ def main() -> None:
         for fam, errs in per_family.items():
             joints = np.mean(per_joint[fam], axis=0)
             worst = ", ".join(f"{CANONICAL_JOINTS[j]} {joints[j]:.1f}" for j in np.argsort(joints)[::-1][:3])
-            print(f"  {fam:12s} {len(errs):3d} trials: mean {np.mean(errs):.2f} mm, worst trial {max(errs):.2f} mm; "
-                  f"worst joints: {worst}")  # fmt: skip
+            print(
+                f"  {fam:12s} {len(errs):3d} trials: mean {np.mean(errs):.2f} mm, worst trial {max(errs):.2f} mm; "
+                f"worst joints: {worst}"
+            )
     print(f"{len(rows)} fits in {time.perf_counter() - started:.1f} s")
     if args.json:
         with open(args.json, "w") as fh:

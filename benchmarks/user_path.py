@@ -61,8 +61,11 @@ def main() -> None:
             agg = aggregate(res)
             table[name][group] = agg
             per = " ".join(f"{r['path'].split('/')[-1].split('.')[0]} {r['mean_3d_mm']:.1f}" for r in agg["sequences"])
-            print(f"{name:36s}| {group:9s}| {agg['mean_3d_mm']:7.1f} {agg['mpjpe_mm']:6.1f} {agg['pa_mpjpe_mm']:6.1f} "
-                  f"{agg['mean_2d_px']:6.2f} | {per}", flush=True)  # fmt: skip
+            print(
+                f"{name:36s}| {group:9s}| {agg['mean_3d_mm']:7.1f} {agg['mpjpe_mm']:6.1f} {agg['pa_mpjpe_mm']:6.1f} "
+                f"{agg['mean_2d_px']:6.2f} | {per}",
+                flush=True,
+            )
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(table, fh, indent=2)

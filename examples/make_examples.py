@@ -53,14 +53,22 @@ def main(out: Path) -> list[Path]:
     (out / "camera.json").write_text(camera)
     written = [out / "camera.json"]
 
-    coco = [{"image_id": t, "category_id": 1, "keypoints": _flat(_pose("coco17", uv[t])), "score": CONFIDENCE}
-            for t in range(FRAMES) if t != MISSING]  # fmt: skip
+    coco = [
+        {"image_id": t, "category_id": 1, "keypoints": _flat(_pose("coco17", uv[t])), "score": CONFIDENCE}
+        for t in range(FRAMES)
+        if t != MISSING
+    ]
     files: dict[str, object] = {"keypoints_coco17.json": coco}
     for layout in ("body25", "body25b"):
         files[f"keypoints_{layout}.json"] = [
-            {"version": 1.3, "people": [] if t == MISSING else [{"person_id": [-1], "pose_keypoints_2d": _flat(_pose(layout, uv[t]))}]}
+            {
+                "version": 1.3,
+                "people": []
+                if t == MISSING
+                else [{"person_id": [-1], "pose_keypoints_2d": _flat(_pose(layout, uv[t]))}],
+            }
             for t in range(FRAMES)
-        ]  # fmt: skip
+        ]
     mp = []
     for t in range(FRAMES):
         lms = []

@@ -17,8 +17,10 @@ from eigenmotion.shape.prior import BUNDLED_FILE
 def main() -> None:
     prior = BodyPrior.from_motions((t.subject, t.path) for t in data.trials())
     out = prior.save(data.root().parent / BUNDLED_FILE)
-    print(f"wrote {out}: {len(prior.subjects)} skeletons of subjects {sorted(set(prior.subjects))}, "
-          f"mean stature {prior.mean_stature:.3f} m")
+    print(
+        f"wrote {out}: {len(prior.subjects)} skeletons of subjects {sorted(set(prior.subjects))}, "
+        f"mean stature {prior.mean_stature:.3f} m"
+    )
 
 
 if __name__ == "__main__":

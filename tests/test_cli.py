@@ -18,8 +18,17 @@ from tests.conftest import bundled
 @pytest.fixture(scope="module")
 def model_file(tmp_path_factory):
     out = tmp_path_factory.mktemp("m") / "walk.npz"
-    args = ["learn", "--activity", "walk", str(bundled("07_01")), str(bundled("07_02")), str(bundled("08_01")),
-            str(bundled("02_01")), "-o", str(out)]  # fmt: skip
+    args = [
+        "learn",
+        "--activity",
+        "walk",
+        str(bundled("07_01")),
+        str(bundled("07_02")),
+        str(bundled("08_01")),
+        str(bundled("02_01")),
+        "-o",
+        str(out),
+    ]
     assert main(args) == 0
     return out
 
@@ -41,14 +50,29 @@ def test_sample_is_seeded_and_playable(model_file, tmp_path):
 def test_report_writes_figures(model_file, tmp_path):
     assert main(["report", str(model_file), "-o", str(tmp_path / "fig")]) == 0
     names = {p.name for p in (tmp_path / "fig").glob("*.png")}
-    assert {"q_curve.png", "style_alpha12.png", "eigen_motions_legs.png", "samples_near_far.png",
-            "samples_alpha_plane.png", "pose_pca_contrast.png"} <= names  # fmt: skip
+    assert {
+        "q_curve.png",
+        "style_alpha12.png",
+        "eigen_motions_legs.png",
+        "samples_near_far.png",
+        "samples_alpha_plane.png",
+        "pose_pca_contrast.png",
+    } <= names
 
 
 def test_evaluate_json_and_npz(model_file, tmp_path):
     out = tmp_path / "ev.json"
-    args = ["evaluate", str(model_file), str(bundled("07_01")), "--every", "4", "--json", str(out),
-            "--output", str(tmp_path / "npz")]  # fmt: skip
+    args = [
+        "evaluate",
+        str(model_file),
+        str(bundled("07_01")),
+        "--every",
+        "4",
+        "--json",
+        str(out),
+        "--output",
+        str(tmp_path / "npz"),
+    ]
     assert main(args) == 0
     res = json.loads(out.read_text())
     for key in ("mean_2d_px", "mean_3d_mm", "mean_angle_rad", "frames", "tracking_fps", "sequences"):
@@ -84,8 +108,19 @@ def _track_walk(model_file, tmp_path, *extra):
     seq = synthetic_sequence(bundled("07_01"), every=4)
     write_camera(tmp_path / "cam.json", seq.camera)
     _write_coco(tmp_path / "kp.json", seq.camera.project(seq.truth))
-    args = ["track", str(model_file), "--keypoints", str(tmp_path / "kp.json"), "--camera", str(tmp_path / "cam.json"),
-            "-o", str(tmp_path / "out" / "walk"), "--fps", "30", *extra]  # fmt: skip
+    args = [
+        "track",
+        str(model_file),
+        "--keypoints",
+        str(tmp_path / "kp.json"),
+        "--camera",
+        str(tmp_path / "cam.json"),
+        "-o",
+        str(tmp_path / "out" / "walk"),
+        "--fps",
+        "30",
+        *extra,
+    ]
     assert main(args) == 0
     return seq, json.loads((tmp_path / "out" / "walk.json").read_text())
 
@@ -142,8 +177,18 @@ def test_track_rejects_wrong_image_size(model_file, tmp_path, capsys):
     kp[:, :2] = 400
     kp[:, 2] = 1
     (tmp_path / "kp.json").write_text(json.dumps([{"image_id": 0, "keypoints": kp.reshape(-1).tolist()}]))
-    code = main(["track", str(model_file), "--keypoints", str(tmp_path / "kp.json"), "--camera", str(tmp_path / "cam.json"),
-                 "-o", str(tmp_path / "o")])  # fmt: skip
+    code = main(
+        [
+            "track",
+            str(model_file),
+            "--keypoints",
+            str(tmp_path / "kp.json"),
+            "--camera",
+            str(tmp_path / "cam.json"),
+            "-o",
+            str(tmp_path / "o"),
+        ]
+    )
     assert code == 2
     assert "wrong image size" in capsys.readouterr().err
 
@@ -166,8 +211,9 @@ def test_overlay_on_video_frames(tmp_path):
     assert img.shape[:2] == (48, 64)
     assert np.abs(img[..., :3] - 0.5).max() > 0.1  # the skeleton was drawn over the frame
     # frames flagged outside the model are shaded red; the others are not
-    shaded = overlay_frames(cam, joints, None, skel.parents, frame_images(tmp_path), tmp_path / "flag",
-                            flagged=[True, False])  # fmt: skip
+    shaded = overlay_frames(
+        cam, joints, None, skel.parents, frame_images(tmp_path), tmp_path / "flag", flagged=[True, False]
+    )
     red = [plt.imread(p)[..., 0].mean() - plt.imread(p)[..., 2].mean() for p in shaded]
     assert red[0] > 0.05 and abs(red[1]) < 0.02 and abs(red[2]) < 0.02
 
@@ -211,8 +257,19 @@ def test_track_draws_the_overlay_on_a_video(model_file, tmp_path):
     write_camera(tmp_path / "cam.json", seq.camera)
     _write_coco(tmp_path / "kp.json", seq.camera.project(seq.truth[:n]))
     _gray_video(tmp_path / "clip.mp4", n, seq.camera.width, seq.camera.height, fps=15.0)
-    args = ["track", str(model_file), "--keypoints", str(tmp_path / "kp.json"), "--camera", str(tmp_path / "cam.json"),
-            "-o", str(tmp_path / "out" / "walk"), "--video", str(tmp_path / "clip.mp4"), "--online"]  # fmt: skip
+    args = [
+        "track",
+        str(model_file),
+        "--keypoints",
+        str(tmp_path / "kp.json"),
+        "--camera",
+        str(tmp_path / "cam.json"),
+        "-o",
+        str(tmp_path / "out" / "walk"),
+        "--video",
+        str(tmp_path / "clip.mp4"),
+        "--online",
+    ]
     assert main(args) == 0
     summary = json.loads((tmp_path / "out" / "walk.json").read_text())
     assert summary["fps"] == pytest.approx(15.0)  # taken from the video
@@ -268,8 +325,20 @@ def test_track_with_intrinsics_only_estimates_the_camera_and_the_body(model_file
     seq, n = _walk_files(tmp_path, None)
     (tmp_path / "cam.json").write_text(json.dumps({"K": seq.camera.K.tolist(), "width": 640, "height": 480}))
     height = stature(seq.truth_canonical.skeleton)
-    args = ["track", str(model_file), "--keypoints", str(tmp_path / "kp.json"), "--camera", str(tmp_path / "cam.json"),
-            "-o", str(tmp_path / "out" / "walk"), "--fps", "30", "--height", f"{height:.3f}"]  # fmt: skip
+    args = [
+        "track",
+        str(model_file),
+        "--keypoints",
+        str(tmp_path / "kp.json"),
+        "--camera",
+        str(tmp_path / "cam.json"),
+        "-o",
+        str(tmp_path / "out" / "walk"),
+        "--fps",
+        "30",
+        "--height",
+        f"{height:.3f}",
+    ]
     assert main(args) == 0
     summary = json.loads((tmp_path / "out" / "walk.json").read_text())
     assert summary["camera_estimated"] and not summary["intrinsics_guessed"]
@@ -287,8 +356,19 @@ def test_track_with_intrinsics_only_estimates_the_camera_and_the_body(model_file
 
 def test_track_without_a_camera_guesses_intrinsics_and_says_so(model_file, tmp_path, capsys):
     _walk_files(tmp_path, None, frames=30)
-    args = ["track", str(model_file), "--keypoints", str(tmp_path / "kp.json"), "--image-size", "640x480",
-            "-o", str(tmp_path / "out" / "walk"), "--fps", "30", "--online"]  # fmt: skip
+    args = [
+        "track",
+        str(model_file),
+        "--keypoints",
+        str(tmp_path / "kp.json"),
+        "--image-size",
+        "640x480",
+        "-o",
+        str(tmp_path / "out" / "walk"),
+        "--fps",
+        "30",
+        "--online",
+    ]
     assert main(args) == 0
     summary = json.loads((tmp_path / "out" / "walk.json").read_text())
     assert summary["intrinsics_guessed"] and summary["camera_estimated"]
@@ -300,11 +380,29 @@ def test_track_without_a_camera_guesses_intrinsics_and_says_so(model_file, tmp_p
 def test_track_refuses_a_camera_that_turns_the_person_upside_down(model_file, tmp_path, capsys):
     seq, _ = _walk_files(tmp_path, None, frames=30)
     flip = np.diag([-1.0, -1.0, 1.0])  # the image turned by 180 degrees: the world's up points down
-    cam = {"K": seq.camera.K.tolist(), "R": (flip @ seq.camera.R_cam_world).tolist(),
-           "t": (flip @ seq.camera.t_cam_world).tolist(), "width": 640, "height": 480}  # fmt: skip
+    cam = {
+        "K": seq.camera.K.tolist(),
+        "R": (flip @ seq.camera.R_cam_world).tolist(),
+        "t": (flip @ seq.camera.t_cam_world).tolist(),
+        "width": 640,
+        "height": 480,
+    }
     (tmp_path / "cam.json").write_text(json.dumps(cam))
-    args = ["track", str(model_file), "--keypoints", str(tmp_path / "kp.json"), "--camera", str(tmp_path / "cam.json"),
-            "-o", str(tmp_path / "out" / "walk"), "--fps", "30", "--online", "--height", "1.7"]  # fmt: skip
+    args = [
+        "track",
+        str(model_file),
+        "--keypoints",
+        str(tmp_path / "kp.json"),
+        "--camera",
+        str(tmp_path / "cam.json"),
+        "-o",
+        str(tmp_path / "out" / "walk"),
+        "--fps",
+        "30",
+        "--online",
+        "--height",
+        "1.7",
+    ]
     assert main(args) == 2
     assert "not upright" in capsys.readouterr().err
     assert not (tmp_path / "out" / "walk.json").exists()

@@ -123,14 +123,25 @@ def run_case(argv: list[str], out: Path, capsys, expect: int = 2, names: tuple[s
         new = sorted(set(after) - set(before))
         changed = sorted(k for k in before if after.get(k) != before[k])
         problems.append(f"output folder changed: new {new}, changed or removed {changed}")
-    OUTCOMES[{2: "exit 2, one line", 130: "Ctrl-C: exit 130, one line", 141: "closed pipe: exit 141, silent"}
-             .get(expect, str(expect)) if not problems else "FAILED"] += 1  # fmt: skip
+    OUTCOMES[
+        {2: "exit 2, one line", 130: "Ctrl-C: exit 130, one line", 141: "closed pipe: exit 141, silent"}.get(
+            expect, str(expect)
+        )
+        if not problems
+        else "FAILED"
+    ] += 1
     return problems
 
 
 def _fill(template: list[str], inp: Inputs, out: Path) -> list[str]:
-    subs = {"{model}": str(inp.model), "{cam}": str(inp.camera), "{kp}": str(inp.keypoints),
-            "{mocap}": str(inp.mocap), "{mocap2}": str(bundled("08_01")), "{out}": str(out)}  # fmt: skip
+    subs = {
+        "{model}": str(inp.model),
+        "{cam}": str(inp.camera),
+        "{kp}": str(inp.keypoints),
+        "{mocap}": str(inp.mocap),
+        "{mocap2}": str(bundled("08_01")),
+        "{out}": str(out),
+    }
     filled = []
     for a in template:
         for k, v in subs.items():
@@ -204,21 +215,36 @@ def _bad_file_cases(inp: Inputs) -> list[tuple[str, list[str], str]]:
         for command in ("sample", "report", "track", "evaluate", "recognise"):
             cases.append((command, [str(f[name]) if a == "{model}" else a for a in GOOD[command]], name))
         cases.append(("bench", [str(f[name]) if a == "{model}" else a for a in GOOD["bench"]], name))
-    cases.append(("sample", [str(inp.root / "missing.npz") if a == "{model}" else a for a in GOOD["sample"]],
-                  "missing.npz"))  # fmt: skip
+    cases.append(
+        ("sample", [str(inp.root / "missing.npz") if a == "{model}" else a for a in GOOD["sample"]], "missing.npz")
+    )
     for name in mocaps:
         for command in ("info", "learn", "evaluate", "recognise", "bench"):
             template = [a for a in GOOD[command] if a != "{mocap2}"]
             cases.append((command, [str(f[name]) if a == "{mocap}" else a for a in template], name))
     cases.append(("info", ["info", str(inp.root / "nowhere.bvh")], "nowhere.bvh"))
-    kps = ["kp_empty.json", "kp_notjson.json", "kp_strings.json", "kp_short.json", "kp_allnan.json", "kp_numbers.json",
-           "junk.txt", "emptydir", "random.npz"]  # fmt: skip
+    kps = [
+        "kp_empty.json",
+        "kp_notjson.json",
+        "kp_strings.json",
+        "kp_short.json",
+        "kp_allnan.json",
+        "kp_numbers.json",
+        "junk.txt",
+        "emptydir",
+        "random.npz",
+    ]
     for name in kps:
         cases.append(("track", [str(f[name]) if a == "{kp}" else a for a in GOOD["track"]], name))
     # COCO keypoints read as OpenPose, and OpenPose as COCO: the message says what the file is
     cases.append(("track", [*GOOD["track"], "--layout", "body25"], "coco17"))
-    cases.append(("track", [str(f["kp_body25.json"]) if a == "{kp}" else a for a in GOOD["track"]]
-                  + ["--layout", "coco17"], "body25"))  # fmt: skip
+    cases.append(
+        (
+            "track",
+            [str(f["kp_body25.json"]) if a == "{kp}" else a for a in GOOD["track"]] + ["--layout", "coco17"],
+            "body25",
+        )
+    )
     for name in ["cam_notjson.json", "cam_empty.json", "cam_text.yml", "junk.txt", "emptydir", "random.npz"]:
         cases.append(("track", [str(f[name]) if a == "{cam}" else a for a in GOOD["track"]], name))
     for name in ["keys_notjson.json", "keys_list.json", "junk.txt"]:
@@ -233,8 +259,13 @@ def _bad_file_cases(inp: Inputs) -> list[tuple[str, list[str], str]]:
     cases.append(("demo", [*GOOD["demo"], "--trial", "07_01"], "--trial"))  # a training walk
     cases.append(("learn", ["learn", "--activity", "walk+run", f"wlak={inp.mocap}", "-o", "{out}/m.npz"], "wlak"))
     two = [str(bundled("07_01")), str(bundled("08_01"))]
-    cases.append(("learn", ["learn", "--activity", "walk", *two, "-o", "{out}/m.npz", "--samples", "9",
-                            "--components", "50"], "--components"))  # fmt: skip
+    cases.append(
+        (
+            "learn",
+            ["learn", "--activity", "walk", *two, "-o", "{out}/m.npz", "--samples", "9", "--components", "50"],
+            "--components",
+        )
+    )
     return cases
 
 
@@ -270,8 +301,12 @@ def _bad_output_cases(inp: Inputs, out: Path) -> list[tuple[list[str], str]]:
     (out / "afile").write_text("previous result\n")
     cases = []
     file_outputs = {
-        "learn": "-o", "sample": "-o", "evaluate": "--json", "recognise": "--json", "bench": "--json",
-    }  # fmt: skip
+        "learn": "-o",
+        "sample": "-o",
+        "evaluate": "--json",
+        "recognise": "--json",
+        "bench": "--json",
+    }
     for command, flag in file_outputs.items():
         base = _fill(GOOD[command], inp, out)
         i = base.index(flag)
@@ -430,13 +465,42 @@ def test_good_calls_write_exactly_the_paths_given(inputs, tmp_path, capsys, monk
     monkeypatch.setattr("eigenmotion.cli.commands.learn", _fast_learn(inputs, always=True))
     out = tmp_path / "good"
     model = out / "new" / "deeper" / "walk.model"
-    assert main(["learn", "--activity", "walk", str(bundled("07_01")), str(bundled("08_01")), "--samples", "9",
-                 "-o", str(model)]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "learn",
+                "--activity",
+                "walk",
+                str(bundled("07_01")),
+                str(bundled("08_01")),
+                "--samples",
+                "9",
+                "-o",
+                str(model),
+            ]
+        )
+        == 0
+    )
     assert model.is_file() and not model.with_name("walk.model.npz").exists()
     assert main(["sample", str(model), "-o", str(out / "s" / "walk.take2.bvh"), "--cycles", "1"]) == 0
     assert (out / "s" / "walk.take2.bvh").is_file()
-    assert main(["track", str(model), "--keypoints", str(inputs.keypoints), "--camera", str(inputs.camera),
-                 "-o", str(out / "dots" / "subject35.take2"), "--online", "--overlay"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "track",
+                str(model),
+                "--keypoints",
+                str(inputs.keypoints),
+                "--camera",
+                str(inputs.camera),
+                "-o",
+                str(out / "dots" / "subject35.take2"),
+                "--online",
+                "--overlay",
+            ]
+        )
+        == 0
+    )
     reported = capsys.readouterr().out
     for suffix in (".bvh", ".npz", ".json", "_overlay.png"):
         assert (out / "dots" / f"subject35.take2{suffix}").is_file()

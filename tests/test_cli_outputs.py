@@ -106,9 +106,16 @@ def test_number_checks():
     assert checks.positive_int("3") == 3
     assert checks.fraction("0") == 0.0
     assert checks.variance_fraction("1") == 1.0
-    for parse, bad in [(checks.positive_int, "0"), (checks.positive_int, "2.5"), (checks.fraction, "1"),
-                       (checks.variance_fraction, "0"), (checks.non_negative_float, "-0.1"),
-                       (checks.positive_float, "nan"), (checks.height_m, "175"), (checks.output_path, " ")]:  # fmt: skip
+    for parse, bad in [
+        (checks.positive_int, "0"),
+        (checks.positive_int, "2.5"),
+        (checks.fraction, "1"),
+        (checks.variance_fraction, "0"),
+        (checks.non_negative_float, "-0.1"),
+        (checks.positive_float, "nan"),
+        (checks.height_m, "175"),
+        (checks.output_path, " "),
+    ]:
         with pytest.raises(argparse.ArgumentTypeError):
             parse(bad)
 

@@ -280,8 +280,10 @@ def test_cli_detect_without_the_extra_says_how_to_install_it(tmp_path, capsys, m
     monkeypatch.setitem(sys.modules, "mediapipe", None)  # import mediapipe -> ImportError
     assert main(["detect", str(tmp_path / "clip.mp4"), "-o", str(tmp_path / "kp.json")]) == 2
     err = capsys.readouterr().err.strip()
-    assert err == "eigenmotion: error: detecting people needs the 'detect' extra (MediaPipe Pose): " \
-                  "pip install 'eigenmotion[detect]'"  # fmt: skip
+    assert (
+        err == "eigenmotion: error: detecting people needs the 'detect' extra (MediaPipe Pose): "
+        "pip install 'eigenmotion[detect]'"
+    )
     assert not (tmp_path / "kp.json").exists()
     with pytest.raises(MissingExtraError):
         detect_pose(tmp_path / "clip.mp4")
@@ -290,8 +292,16 @@ def test_cli_detect_without_the_extra_says_how_to_install_it(tmp_path, capsys, m
 @pytest.fixture(scope="module")
 def walk_model(tmp_path_factory):
     out = tmp_path_factory.mktemp("m") / "walk.npz"
-    args = ["learn", "--activity", "walk", str(bundled("07_01")), str(bundled("08_01")), str(bundled("02_01")),
-            "-o", str(out)]  # fmt: skip
+    args = [
+        "learn",
+        "--activity",
+        "walk",
+        str(bundled("07_01")),
+        str(bundled("08_01")),
+        str(bundled("02_01")),
+        "-o",
+        str(out),
+    ]
     assert main(args) == 0
     return out
 
@@ -320,8 +330,17 @@ def test_cli_track_video_detects_first(walk_model, tmp_path, capsys, scripted_me
     write_camera(tmp_path / "cam.json", cam)
     write_video((np.full((cam.height, cam.width, 3), 90, np.uint8) for _ in range(n)), tmp_path / "clip.mp4", 15.0)
     out = tmp_path / "out" / "walk"
-    args = ["track", str(walk_model), "--camera", str(tmp_path / "cam.json"), "-o", str(out),
-            "--video", str(tmp_path / "clip.mp4"), "--online"]  # fmt: skip
+    args = [
+        "track",
+        str(walk_model),
+        "--camera",
+        str(tmp_path / "cam.json"),
+        "-o",
+        str(out),
+        "--video",
+        str(tmp_path / "clip.mp4"),
+        "--online",
+    ]
     assert main(args) == 0
     printed = capsys.readouterr()
     assert "detected a person in 15/16 frames" in printed.out and "detecting [" in printed.err

@@ -13,8 +13,12 @@ from eigenmotion.io.keypoints import read_keypoints
 from eigenmotion.retarget import CANONICAL_JOINTS
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-LAYOUT_FILES = {"coco17": "keypoints_coco17.json", "body25": "keypoints_body25.json",
-                "body25b": "keypoints_body25b.json", "mediapipe33": "keypoints_mediapipe33.json"}  # fmt: skip
+LAYOUT_FILES = {
+    "coco17": "keypoints_coco17.json",
+    "body25": "keypoints_body25.json",
+    "body25b": "keypoints_body25b.json",
+    "mediapipe33": "keypoints_mediapipe33.json",
+}
 
 
 def _generator():

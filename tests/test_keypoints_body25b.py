@@ -36,8 +36,18 @@ def test_body25b_folder_maps_coco_order_neck_and_toes(tmp_path):
     kp = read_keypoints(tmp_path, "body25b")
     assert kp.layout == "body25b" and kp.points.shape == (3, len(LAYOUTS["body25b"]), 2)
     assert kp.missing_frames == [1]
-    expected = {"head": 0, "l_shoulder": 5, "r_wrist": 10, "l_hip": 11, "r_hip": 12, "l_ankle": 15, "r_ankle": 16,
-                "chest": 17, "l_toe": 19, "r_toe": 22}  # fmt: skip
+    expected = {
+        "head": 0,
+        "l_shoulder": 5,
+        "r_wrist": 10,
+        "l_hip": 11,
+        "r_hip": 12,
+        "l_ankle": 15,
+        "r_ankle": 16,
+        "chest": 17,
+        "l_toe": 19,
+        "r_toe": 22,
+    }
     for joint, index in expected.items():
         np.testing.assert_allclose(kp.points[2, _column(kp, joint)], [10 * index + 1, 102], err_msg=joint)
     # the same files read as BODY_25 put other points on the joints: the layout matters

@@ -85,8 +85,9 @@ class Counting:
 
 
 def scipy_answer(fun, x0):
-    sol = least_squares(lambda x: fun(x, False)[0], x0, jac=lambda x: fun(x, True)[1], method="lm",
-                        xtol=1e-15, ftol=1e-15, gtol=1e-15)  # fmt: skip
+    sol = least_squares(
+        lambda x: fun(x, False)[0], x0, jac=lambda x: fun(x, True)[1], method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15
+    )
     assert sol.success
     return sol.x, 2.0 * sol.cost  # scipy's cost is half the sum of squares
 

@@ -161,8 +161,9 @@ def test_model_file_round_trip(tmp_path, walk_model):
     np.testing.assert_array_equal(back.contact, model.contact)
     np.testing.assert_array_equal(back.pca.components_, model.pca.components_)
     assert back.training == model.training and back.activity == "walk"
-    np.testing.assert_allclose(back.pose([0.3], np.ones(model.n_components)).pose,
-                               model.pose([0.3], np.ones(model.n_components)).pose)  # fmt: skip
+    np.testing.assert_allclose(
+        back.pose([0.3], np.ones(model.n_components)).pose, model.pose([0.3], np.ones(model.n_components)).pose
+    )
 
 
 def test_bad_model_file(tmp_path):

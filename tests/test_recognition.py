@@ -55,8 +55,9 @@ def _ramp(n, seed=0, noise=0.8):
 
 
 def test_segmentation_through_a_transition_has_one_switch():
-    clf = StyleClassifier(np.array([[0.0, 0.0], [0.5, 0.0], [4.0, 0.0], [3.5, 0.0]]), ["walk", "walk", "run", "run"],
-                          np.ones(2))  # fmt: skip
+    clf = StyleClassifier(
+        np.array([[0.0, 0.0], [0.5, 0.0], [4.0, 0.0], [3.5, 0.0]]), ["walk", "walk", "run", "run"], np.ones(2)
+    )
     alpha = _ramp(90)
     nearest = [clf.predict(a).label for a in alpha]
     flips = sum(a != b for a, b in pairwise(nearest))
@@ -135,8 +136,10 @@ def test_held_out_subjects_are_unknown():
 
     def labels(trial):
         canon = prepare_trial(load_motion(bundled(trial))).motion
-        return {clf.predict(model.pca.project(normalise(canon, c, model.key_phases, model.n_samples, True)[0])).label
-                for c in detect_cycles(canon)}  # fmt: skip
+        return {
+            clf.predict(model.pca.project(normalise(canon, c, model.key_phases, model.n_samples, True)[0])).label
+            for c in detect_cycles(canon)
+        }
 
     assert labels("07_10") == {"07"} and labels("08_06") == {"08"}
     assert labels("35_01") == {UNKNOWN} and labels("10_04") == {UNKNOWN}

@@ -40,8 +40,14 @@ def test_rest_positions_match_forward_for_any_pre_rotations(convention):
     n = 10
     parents = np.array([-1] + [int(rng.integers(0, j)) for j in range(1, n)])
     axes = ("zyx", "x", "zx", "v", "", "zyx", "y", "v", "xz", "z")
-    skel = Skeleton(tuple(f"j{k}" for k in range(n)), parents, rng.normal(size=(n, 3)), axes,
-                    Rotation.random(n, random_state=4).as_matrix(), convention=convention)  # fmt: skip
+    skel = Skeleton(
+        tuple(f"j{k}" for k in range(n)),
+        parents,
+        rng.normal(size=(n, 3)),
+        axes,
+        Rotation.random(n, random_state=4).as_matrix(),
+        convention=convention,
+    )
     assert np.array_equal(skel.rest_positions(), _zero_pose(skel))
 
 

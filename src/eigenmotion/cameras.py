@@ -139,8 +139,14 @@ class Camera:
 
     # ------------------------------------------------------------------ files
     def to_dict(self) -> dict:
-        d = {"name": self.name, "K": self.K.tolist(), "R": self.R_cam_world.tolist(), "t": self.t_cam_world.tolist(),
-             "width": self.width, "height": self.height}  # fmt: skip
+        d = {
+            "name": self.name,
+            "K": self.K.tolist(),
+            "R": self.R_cam_world.tolist(),
+            "t": self.t_cam_world.tolist(),
+            "width": self.width,
+            "height": self.height,
+        }
         if self.dist is not None:
             d["dist"] = self.dist.tolist()
         if not self.posed:

@@ -128,10 +128,16 @@ def _learn(args) -> int:
             warnings.simplefilter("always")
             try:
                 model, rep = learn(
-                    sources, args.activity, n_samples=args.samples, variance=args.variance,
-                    n_components=args.components, progress=_progress("learning"), key_frames=keys,
-                    native=args.native, mirror=args.mirror,
-                )  # fmt: skip
+                    sources,
+                    args.activity,
+                    n_samples=args.samples,
+                    variance=args.variance,
+                    n_components=args.components,
+                    progress=_progress("learning"),
+                    key_frames=keys,
+                    native=args.native,
+                    mirror=args.mirror,
+                )
             except ValueError as exc:
                 if args.components and "n_components" in str(exc):  # known only once the motions are cut
                     raise UsageError(f"--components {args.components}: too many for these motions ({exc})") from exc
@@ -143,8 +149,10 @@ def _learn(args) -> int:
             saved.replace(target)
         written = out.commit()
     q = model.pca.q()
-    print(f"{model.activity} model: {len(rep.segments)} motions from {len({g.subject for g in rep.segments})} subjects, "
-          f"N={model.n_samples + model.cyclic} samples{' (periodic: the last is the first)' if model.cyclic else ''}, m={model.n_components} (Q={q[model.n_components - 1]:.3f}), {rep.seconds:.1f} s")  # fmt: skip
+    print(
+        f"{model.activity} model: {len(rep.segments)} motions from {len({g.subject for g in rep.segments})} subjects, "
+        f"N={model.n_samples + model.cyclic} samples{' (periodic: the last is the first)' if model.cyclic else ''}, m={model.n_components} (Q={q[model.n_components - 1]:.3f}), {rep.seconds:.1f} s"
+    )
     print("Q(m), m=1..10: " + " ".join(f"{v:.3f}" for v in q[:10]))
     for fam, errs in rep.retarget_mm.items():
         print(f"retargeting {fam}: mean {np.mean(errs):.1f} mm over {len(errs)} trials")
@@ -161,8 +169,12 @@ def register_learn(sub) -> None:
     p.add_argument(
         "-o", "--output", required=True, type=checks.output_path, help="model file (written under exactly this name)"
     )
-    p.add_argument("--variance", type=checks.variance_fraction, default=0.9,
-                   help="choose m as smallest with Q(m) >= this, in (0, 1]")  # fmt: skip
+    p.add_argument(
+        "--variance",
+        type=checks.variance_fraction,
+        default=0.9,
+        help="choose m as smallest with Q(m) >= this, in (0, 1]",
+    )
     p.add_argument("--components", type=checks.positive_int, help="number of eigen-motions m (overrides --variance)")
     p.add_argument("--samples", type=checks.at_least(4), help="samples per motion N (default 33 cyclic, 200 acyclic)")
     p.add_argument("--keys", help='JSON of user key frames overriding detection: {"07_01": [[62, 129, 193]], ...}')
@@ -191,8 +203,9 @@ def register_sample(sub) -> None:
     p.add_argument("-o", "--output", required=True, type=checks.output_path, help="BVH file")
     p.add_argument("--seed", type=checks.integer, default=0)
     p.add_argument("--cycles", type=checks.positive_int, default=2, help="cycles of a cyclic model (>= 1)")
-    p.add_argument("--scale", type=checks.non_negative_float, default=1.0,
-                   help="multiply the prior's standard deviations")  # fmt: skip
+    p.add_argument(
+        "--scale", type=checks.non_negative_float, default=1.0, help="multiply the prior's standard deviations"
+    )
     p.add_argument("--fps", type=checks.positive_float, default=60.0)
     p.set_defaults(run=_sample)
 
@@ -241,26 +254,44 @@ def _evaluate(args) -> int:
         npz_dir = out.folder(args.output, "--output") if args.output else None
         for f in files:
             seq, _ = evaluate_sequence(
-                model, f, _tracker_options(args), joints=args.joints, noise_px=args.noise_px, drop=args.drop,
-                seed=args.seed, view=args.view, skeleton=args.skeleton, every=args.every,
-                global_style=args.global_style, refinement=_refinement(args), camera=args.camera,
-                focal_scale=args.focal_scale, elevation=args.elevation, progress=_stage_progress(f),
-            )  # fmt: skip
+                model,
+                f,
+                _tracker_options(args),
+                joints=args.joints,
+                noise_px=args.noise_px,
+                drop=args.drop,
+                seed=args.seed,
+                view=args.view,
+                skeleton=args.skeleton,
+                every=args.every,
+                global_style=args.global_style,
+                refinement=_refinement(args),
+                camera=args.camera,
+                focal_scale=args.focal_scale,
+                elevation=args.elevation,
+                progress=_stage_progress(f),
+            )
             results.append(seq)
-            print(f"{f.name}: {seq.frames} frames, 2D {seq.mean_2d_px:.2f} px, 3D {seq.mean_3d_mm:.1f} mm "
-                  f"(MPJPE {seq.mpjpe_mm:.1f}, PA-MPJPE {seq.pa_mpjpe_mm:.1f}), "
-                  f"angle {seq.mean_angle_rad:.3f} rad, {seq.frames / seq.seconds:.0f} frames/s, "
-                  f"outside the model {100 * (seq.outside_model_fraction or 0.0):.0f} %"
-                  + (f", re-initialised at frames {seq.reinitialised[:10]}" if seq.reinitialised else ""))  # fmt: skip
+            print(
+                f"{f.name}: {seq.frames} frames, 2D {seq.mean_2d_px:.2f} px, 3D {seq.mean_3d_mm:.1f} mm "
+                f"(MPJPE {seq.mpjpe_mm:.1f}, PA-MPJPE {seq.pa_mpjpe_mm:.1f}), "
+                f"angle {seq.mean_angle_rad:.3f} rad, {seq.frames / seq.seconds:.0f} frames/s, "
+                f"outside the model {100 * (seq.outside_model_fraction or 0.0):.0f} %"
+                + (f", re-initialised at frames {seq.reinitialised[:10]}" if seq.reinitialised else "")
+            )
             if npz_dir is not None:
                 np.savez(npz_dir / f"{f.name.split('.')[0]}.npz", **npz_arrays(seq))
         summary = aggregate(results)
-        print(f"mean over {summary['frames']} frames: 2D {summary['mean_2d_px']:.2f} px, 3D {summary['mean_3d_mm']:.1f} mm "
-              f"(MPJPE {summary['mpjpe_mm']:.1f}, PA-MPJPE {summary['pa_mpjpe_mm']:.1f}), "
-              f"angle {summary['mean_angle_rad']:.3f} rad, {summary['tracking_fps']:.0f} frames/s, "
-              f"outside the model {100 * (summary['outside_model_fraction'] or 0.0):.0f} %")  # fmt: skip
-        print(f"inputs: skeleton {args.skeleton}, camera {args.camera}"
-              + (f" (focal x {args.focal_scale:g})" if args.focal_scale != 1.0 else ""))  # fmt: skip
+        print(
+            f"mean over {summary['frames']} frames: 2D {summary['mean_2d_px']:.2f} px, 3D {summary['mean_3d_mm']:.1f} mm "
+            f"(MPJPE {summary['mpjpe_mm']:.1f}, PA-MPJPE {summary['pa_mpjpe_mm']:.1f}), "
+            f"angle {summary['mean_angle_rad']:.3f} rad, {summary['tracking_fps']:.0f} frames/s, "
+            f"outside the model {100 * (summary['outside_model_fraction'] or 0.0):.0f} %"
+        )
+        print(
+            f"inputs: skeleton {args.skeleton}, camera {args.camera}"
+            + (f" (focal x {args.focal_scale:g})" if args.focal_scale != 1.0 else "")
+        )
         if json_out is not None:
             json_out.write_text(json.dumps(summary, indent=2))
         written = out.commit()
@@ -288,14 +319,22 @@ def _refinement(args) -> RefineOptions | None:
 
 def _add_tracking_options(p) -> None:
     mode = p.add_mutually_exclusive_group()
-    mode.add_argument("--online", action="store_true",
-                      help="the sliding-window tracker alone, without the whole-sequence refinement")  # fmt: skip
-    mode.add_argument("--on-model", action="store_true",
-                      help="refine without joint-angle residuals: every pose stays on the motion model")  # fmt: skip
+    mode.add_argument(
+        "--online", action="store_true", help="the sliding-window tracker alone, without the whole-sequence refinement"
+    )
+    mode.add_argument(
+        "--on-model",
+        action="store_true",
+        help="refine without joint-angle residuals: every pose stays on the motion model",
+    )
     p.add_argument("--window", type=checks.positive_int, default=3, help="frames per sliding window f (>= 1)")
     p.add_argument("--weights", type=checks.positive_float, default=1.0, help="observation / smoothness weight ratio")
-    p.add_argument("--components", type=checks.non_negative_int, default=TrackerOptions().components,
-                   help="eigen-motions the tracker uses (0: the model's m)")  # fmt: skip
+    p.add_argument(
+        "--components",
+        type=checks.non_negative_int,
+        default=TrackerOptions().components,
+        help="eigen-motions the tracker uses (0: the model's m)",
+    )
 
 
 def register_evaluate(sub) -> None:
@@ -308,14 +347,23 @@ def register_evaluate(sub) -> None:
     p.add_argument("--drop", type=checks.fraction, default=0.0, help="fraction of 2D joints dropped at random, [0, 1)")
     p.add_argument("--seed", type=checks.integer, default=0)
     p.add_argument("--view", choices=["side", "front", "diagonal", "back"], default="side")
-    p.add_argument("--skeleton", choices=["own", "model", "estimated"], default="own",
-                   help="the tracker's body: the subject's own bones (lab), the model's mean skeleton, or "
-                   "proportions estimated from the 2D joints with only the subject's height given")  # fmt: skip
-    p.add_argument("--camera", choices=["full", "intrinsics", "guess"], default="full",
-                   help="what the tracker knows of the camera: everything, the intrinsics only (pose estimated from "
-                   "the person), or nothing (intrinsics guessed from the image size)")  # fmt: skip
-    p.add_argument("--focal-scale", type=checks.positive_float, default=1.0,
-                   help="multiply the focal length given to the tracker")  # fmt: skip
+    p.add_argument(
+        "--skeleton",
+        choices=["own", "model", "estimated"],
+        default="own",
+        help="the tracker's body: the subject's own bones (lab), the model's mean skeleton, or "
+        "proportions estimated from the 2D joints with only the subject's height given",
+    )
+    p.add_argument(
+        "--camera",
+        choices=["full", "intrinsics", "guess"],
+        default="full",
+        help="what the tracker knows of the camera: everything, the intrinsics only (pose estimated from "
+        "the person), or nothing (intrinsics guessed from the image size)",
+    )
+    p.add_argument(
+        "--focal-scale", type=checks.positive_float, default=1.0, help="multiply the focal length given to the tracker"
+    )
     p.add_argument("--elevation", type=float, default=0.0, help="raise the virtual camera to look down (degrees)")
     p.add_argument("--every", type=checks.positive_int, default=1, help="use every k-th frame (>= 1)")
     p.add_argument("--global", dest="global_style", action="store_true", help="refine with one style for the sequence")
@@ -346,8 +394,10 @@ def _camera_for(args, image_size: tuple[int, int] | None) -> tuple[Camera, list[
         raise UsageError("without --camera the image size is needed: give --image-size WxH (or --video)")
     w, h = image_size
     k = guess_intrinsics(w, h)
-    note = (f"no camera given: intrinsics guessed for a {w}x{h} image ({GUESS_FOV_DEG:.0f} deg across its longer "
-            f"side, focal {k[0, 0]:.0f} px); give --camera for better depth")  # fmt: skip
+    note = (
+        f"no camera given: intrinsics guessed for a {w}x{h} image ({GUESS_FOV_DEG:.0f} deg across its longer "
+        f"side, focal {k[0, 0]:.0f} px); give --camera for better depth"
+    )
     return Camera(k, np.eye(3), np.zeros(3), w, h, posed=False), [note]
 
 
@@ -399,21 +449,31 @@ def _track(args) -> int:
         kp = read_keypoints(keypoints, args.layout, image_size=(cam.width, cam.height))
         kp.check_image(cam.width, cam.height, keypoints)
         if kp.missing_frames:
-            print(f"warning: {len(kp.missing_frames)} frames without a detection (first {kp.missing_frames[:5]}); "
-                  "tracked through by the motion model", file=sys.stderr)  # fmt: skip
+            print(
+                f"warning: {len(kp.missing_frames)} frames without a detection (first {kp.missing_frames[:5]}); "
+                "tracked through by the motion model",
+                file=sys.stderr,
+            )
         fps = args.fps
         if info is not None:
             if (info["width"], info["height"]) != (cam.width, cam.height):
-                print(f"warning: {args.video} is {info['width']}x{info['height']}, the camera {cam.width}x{cam.height}",
-                      file=sys.stderr)  # fmt: skip
+                print(
+                    f"warning: {args.video} is {info['width']}x{info['height']}, the camera {cam.width}x{cam.height}",
+                    file=sys.stderr,
+                )
             if info["frames"] != len(kp.points):
-                print(f"warning: {info['frames']} frames in {args.video} for {len(kp.points)} keypoint frames",
-                      file=sys.stderr)  # fmt: skip
+                print(
+                    f"warning: {info['frames']} frames in {args.video} for {len(kp.points)} keypoint frames",
+                    file=sys.stderr,
+                )
             fps = fps or info["fps"]
         fps = fps or 30.0
         if images is not None and len(images) != len(kp.points):
-            print(f"warning: {len(images)} frames in {args.frames} for {len(kp.points)} keypoint frames; "
-                  "overlaying the first ones", file=sys.stderr)  # fmt: skip
+            print(
+                f"warning: {len(images)} frames in {args.frames} for {len(kp.points)} keypoint frames; "
+                "overlaying the first ones",
+                file=sys.stderr,
+            )
         refinement = _refinement(args)
         skeleton = None
         body = None
@@ -426,44 +486,80 @@ def _track(args) -> int:
             return [JointProjectionTerm(camera, kp.points, kp.joints, kp.confidence, huber_px=args.robust)]
 
         tracked = track_observations(
-            model, terms, len(kp.points), fps, cam, estimate_pose=estimate_pose, skeleton=skeleton, body=body,
-            camera_height=args.camera_height, options=_tracker_options(args), refinement=refinement,
+            model,
+            terms,
+            len(kp.points),
+            fps,
+            cam,
+            estimate_pose=estimate_pose,
+            skeleton=skeleton,
+            body=body,
+            camera_height=args.camera_height,
+            options=_tracker_options(args),
+            refinement=refinement,
             progress=_progress,
-        )  # fmt: skip
+        )
         result, cam = tracked.result, tracked.camera
         if problem := pose_problem(result.joints3d, cam):
-            raise MotionFileError(f"{problem}, or give the intrinsics only (the pose is then estimated)",
-                                  args.camera or "camera")  # fmt: skip
+            raise MotionFileError(
+                f"{problem}, or give the intrinsics only (the pose is then estimated)", args.camera or "camera"
+            )
         notes += tracked.notes
         if tracked.up_to_scale:
-            notes.append("neither --height nor --camera-height given and the camera's pose unknown: the result is "
-                         "up to scale (the body at the mean height of the bundled people)")  # fmt: skip
+            notes.append(
+                "neither --height nor --camera-height given and the camera's pose unknown: the result is "
+                "up to scale (the body at the mean height of the bundled people)"
+            )
         term = terms(cam)[0]
-        outside = outside_model(Tracker(model, result.skeleton, _tracker_options(args)), [term], result,
-                                refinement=refinement)  # fmt: skip
+        outside = outside_model(
+            Tracker(model, result.skeleton, _tracker_options(args)), [term], result, refinement=refinement
+        )
         write_bvh(result.motion(), bvh_out)
-        np.savez(npz_out, alpha=result.alpha, mu=result.mu, g=result.g, joints3d=result.joints3d,
-                 joint_names=np.array(result.skeleton.names), cost=result.cost,
-                 reinitialised=np.array(result.reinitialised), offsets=result.skeleton.offsets,
-                 outside_model=outside.outside_model)  # fmt: skip
+        np.savez(
+            npz_out,
+            alpha=result.alpha,
+            mu=result.mu,
+            g=result.g,
+            joints3d=result.joints3d,
+            joint_names=np.array(result.skeleton.names),
+            cost=result.cost,
+            reinitialised=np.array(result.reinitialised),
+            offsets=result.skeleton.offsets,
+            outside_model=outside.outside_model,
+        )
         summary = {
-            "frames": len(result.mu), "fps": fps, "layout": kp.layout, "missing_frames": kp.missing_frames,
-            "reinitialised_frames": result.reinitialised, "mean_cost_px2": float(result.cost.mean()),
-            "camera": cam.to_dict(), "camera_estimated": tracked.camera_estimated,
+            "frames": len(result.mu),
+            "fps": fps,
+            "layout": kp.layout,
+            "missing_frames": kp.missing_frames,
+            "reinitialised_frames": result.reinitialised,
+            "mean_cost_px2": float(result.cost.mean()),
+            "camera": cam.to_dict(),
+            "camera_estimated": tracked.camera_estimated,
             "intrinsics_guessed": not args.camera,
-            "body": {"estimated": tracked.body_estimated, "stature_m": round(tracked.stature, 4),
-                     "up_to_scale": tracked.up_to_scale, "offsets": result.skeleton.offsets.round(5).tolist()},
+            "body": {
+                "estimated": tracked.body_estimated,
+                "stature_m": round(tracked.stature, 4),
+                "up_to_scale": tracked.up_to_scale,
+                "offsets": result.skeleton.offsets.round(5).tolist(),
+            },
             "notes": notes,
-            "alpha": result.alpha.tolist(), "mu": result.mu.tolist(), "g": result.g.tolist(),
-            "joints3d": result.joints3d.round(5).tolist(), "cost": result.cost.tolist(),
-            "outside_model": outside.outside_model.tolist(), "outside_model_fraction": outside.outside_model_fraction,
-        }  # fmt: skip
+            "alpha": result.alpha.tolist(),
+            "mu": result.mu.tolist(),
+            "g": result.g.tolist(),
+            "joints3d": result.joints3d.round(5).tolist(),
+            "cost": result.cost.tolist(),
+            "outside_model": outside.outside_model.tolist(),
+            "outside_model_fraction": outside.outside_model_fraction,
+        }
         for note in notes:
             print(f"note: {note}", file=sys.stderr)
         if outside.outside_model_fraction > OUTSIDE_WARNING:
-            print(f"warning: {100 * outside.outside_model_fraction:.0f} % of the frames look outside the "
-                  f"{model.activity} model ({_flagged_spans(outside.outside_model)}); do not trust the result there",
-                  file=sys.stderr)  # fmt: skip
+            print(
+                f"warning: {100 * outside.outside_model_fraction:.0f} % of the frames look outside the "
+                f"{model.activity} model ({_flagged_spans(outside.outside_model)}); do not trust the result there",
+                file=sys.stderr,
+            )
         if "+" in model.activity:  # a multi-activity model: which activity, frame by frame
             segments = segment_labels(StyleClassifier.from_model(model, by="activity"), result.alpha, fps)
             summary["activity_segments"] = [{"activity": g.label, "start": g.start, "end": g.end} for g in segments]
@@ -473,19 +569,44 @@ def _track(args) -> int:
             from ..viz.report import overlay_frames, overlay_strip, overlay_video
 
             if video_out is not None:
-                _, kept = overlay_video(cam, result.joints3d, term.keypoints, result.skeleton.parents,
-                                        Path(args.video), video_out, fps, progress=_progress("writing video"),
-                                        flagged=outside.outside_model)  # fmt: skip
+                _, kept = overlay_video(
+                    cam,
+                    result.joints3d,
+                    term.keypoints,
+                    result.skeleton.parents,
+                    Path(args.video),
+                    video_out,
+                    fps,
+                    progress=_progress("writing video"),
+                    flagged=outside.outside_model,
+                )
                 images = kept
             assert strip_out is not None
-            overlay_strip(cam, result.joints3d, term.keypoints, result.skeleton.parents, strip_out, images=images,
-                          flagged=outside.outside_model)  # fmt: skip
+            overlay_strip(
+                cam,
+                result.joints3d,
+                term.keypoints,
+                result.skeleton.parents,
+                strip_out,
+                images=images,
+                flagged=outside.outside_model,
+            )
             if frames_out is not None:
-                overlay_frames(cam, result.joints3d, term.keypoints, result.skeleton.parents, images, frames_out,
-                               progress=_progress("drawing frames"), flagged=outside.outside_model)  # fmt: skip
+                overlay_frames(
+                    cam,
+                    result.joints3d,
+                    term.keypoints,
+                    result.skeleton.parents,
+                    images,
+                    frames_out,
+                    progress=_progress("drawing frames"),
+                    flagged=outside.outside_model,
+                )
         written = out.commit()
-    print(f"tracked {len(result.mu)} frames; mean cost {result.cost.mean():.2f} px^2 per frame"
-          + (f"; windows re-initialised at frames {list(result.reinitialised[:10])}" if result.reinitialised else ""))  # fmt: skip
+    print(
+        f"tracked {len(result.mu)} frames; mean cost {result.cost.mean():.2f} px^2 per frame"
+        + (f"; windows re-initialised at frames {list(result.reinitialised[:10])}" if result.reinitialised else "")
+    )
     print("\n".join(describe(written)))
     return 0
 
@@ -501,29 +622,52 @@ def register_track(sub) -> None:
     p = sub.add_parser("track", help="track 2D keypoints (COCO-17, OpenPose BODY_25, MediaPipe-33) in 3D")
     p.add_argument("model")
     p.add_argument("--keypoints", help="keypoint JSON (or folder of OpenPose JSON); default: detect on --video")
-    p.add_argument("--camera", help="camera file (.json, OpenCV .yml, .toml rig); with only K (no R, t) its pose is "
-                   "estimated from the person; without a file the intrinsics are guessed from the image size")  # fmt: skip
-    p.add_argument("--image-size", type=checks.image_size,
-                   help="WIDTHxHEIGHT of the images, when there is no --camera or --video")  # fmt: skip
-    p.add_argument("--estimate-camera", action="store_true",
-                   help="use only the camera's intrinsics: estimate its pitch, roll and height from the person")  # fmt: skip
-    p.add_argument("--camera-height", type=checks.camera_height_m,
-                   help="the camera's height above the floor (m), when known")  # fmt: skip
-    p.add_argument("--skeleton", choices=["estimated", "model"], default="estimated",
-                   help="body proportions estimated from the keypoints (default), or the model's mean skeleton")  # fmt: skip
-    p.add_argument("-o", "--output", required=True, type=checks.output_path,
-                   help="output prefix: writes PREFIX.bvh, PREFIX.npz, PREFIX.json (and PREFIX_overlay.*)")  # fmt: skip
+    p.add_argument(
+        "--camera",
+        help="camera file (.json, OpenCV .yml, .toml rig); with only K (no R, t) its pose is "
+        "estimated from the person; without a file the intrinsics are guessed from the image size",
+    )
+    p.add_argument(
+        "--image-size", type=checks.image_size, help="WIDTHxHEIGHT of the images, when there is no --camera or --video"
+    )
+    p.add_argument(
+        "--estimate-camera",
+        action="store_true",
+        help="use only the camera's intrinsics: estimate its pitch, roll and height from the person",
+    )
+    p.add_argument(
+        "--camera-height", type=checks.camera_height_m, help="the camera's height above the floor (m), when known"
+    )
+    p.add_argument(
+        "--skeleton",
+        choices=["estimated", "model"],
+        default="estimated",
+        help="body proportions estimated from the keypoints (default), or the model's mean skeleton",
+    )
+    p.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        type=checks.output_path,
+        help="output prefix: writes PREFIX.bvh, PREFIX.npz, PREFIX.json (and PREFIX_overlay.*)",
+    )
     p.add_argument("--layout", choices=["coco17", "body25", "body25b", "mediapipe33"])
-    p.add_argument("--fps", type=checks.positive_float,
-                   help="frame rate of the keypoints (default: the video's, else 30)")  # fmt: skip
-    p.add_argument("--height", type=checks.height_m,
-                   help="the person's height (m): fixes the scale of the estimated body")  # fmt: skip
-    p.add_argument("--robust", type=checks.positive_float, default=None, metavar="PX",
-                   help="Huber loss threshold (pixels)")  # fmt: skip
+    p.add_argument(
+        "--fps", type=checks.positive_float, help="frame rate of the keypoints (default: the video's, else 30)"
+    )
+    p.add_argument(
+        "--height", type=checks.height_m, help="the person's height (m): fixes the scale of the estimated body"
+    )
+    p.add_argument(
+        "--robust", type=checks.positive_float, default=None, metavar="PX", help="Huber loss threshold (pixels)"
+    )
     p.add_argument("--overlay", action="store_true", help="also write an overlay strip PNG (needs the 'viz' extra)")
     p.add_argument("--frames", help="folder of the video's frames (.png/.jpg): overlay drawn on them, one PNG each")
-    p.add_argument("--video", help="the video file (.mp4, .avi, ...): overlay drawn on its frames, written as a video "
-                   "(needs the 'video' extra)")  # fmt: skip
+    p.add_argument(
+        "--video",
+        help="the video file (.mp4, .avi, ...): overlay drawn on its frames, written as a video "
+        "(needs the 'video' extra)",
+    )
     _add_tracking_options(p)
     p.set_defaults(run=_track)
 
@@ -542,8 +686,7 @@ def _recognise(args) -> int:
         json_out = out.file(args.json, "--json") if args.json else None
         for f in files:
             if args.tracked:
-                seq, res = evaluate_sequence(model, f, every=args.every, global_style=True,
-                                             progress=_stage_progress(f))  # fmt: skip
+                seq, res = evaluate_sequence(model, f, every=args.every, global_style=True, progress=_stage_progress(f))
                 alphas = [res.alpha[0]]
                 how = f"tracked from 2D ({seq.mean_3d_mm:.0f} mm 3D error), one style for the sequence"
             else:
@@ -553,8 +696,10 @@ def _recognise(args) -> int:
                 except CycleDetectionError as exc:
                     print(f"{f.name}: skipped ({exc})", file=sys.stderr)
                     continue
-                alphas = [model.pca.project(normalise(canon, c, model.key_phases, model.n_samples, model.cyclic)[0])
-                          for c in cuts]  # fmt: skip
+                alphas = [
+                    model.pca.project(normalise(canon, c, model.key_phases, model.n_samples, model.cyclic)[0])
+                    for c in cuts
+                ]
                 how = f"{len(cuts)} motion(s) projected onto the model"
             preds = [clf.predict(a) for a in alphas]
             votes: dict[str, int] = {}
@@ -562,10 +707,14 @@ def _recognise(args) -> int:
                 votes[p.label] = votes.get(p.label, 0) + 1
             label = max(votes, key=lambda k: (votes[k], -min(p.distance for p in preds if p.label == k)))
             ranking = preds[0].ranking[:3]
-            rows.append({"path": str(f), "predicted": label, "votes": votes, "ranking": ranking,
-                         "reject_distance": clf.reject})  # fmt: skip
-            print(f"{f.name}: {args.by} {label} ({how}; nearest: "
-                  + ", ".join(f"{lab} {d:.2f}" for lab, d in ranking) + ")")  # fmt: skip
+            rows.append(
+                {"path": str(f), "predicted": label, "votes": votes, "ranking": ranking, "reject_distance": clf.reject}
+            )
+            print(
+                f"{f.name}: {args.by} {label} ({how}; nearest: "
+                + ", ".join(f"{lab} {d:.2f}" for lab, d in ranking)
+                + ")"
+            )
         if json_out is not None:
             json_out.write_text(json.dumps(rows, indent=2))
         written = out.commit()
@@ -581,8 +730,7 @@ def register_recognise(sub) -> None:
     p.add_argument("--by", choices=["subject", "activity"], default="subject")
     p.add_argument("--tracked", action="store_true", help="track the 2D projections first (global style)")
     p.add_argument("--every", type=checks.positive_int, default=1, help="with --tracked: use every k-th frame")
-    p.add_argument("--no-reject", action="store_true",
-                   help="always name the nearest training label (never 'unknown')")  # fmt: skip
+    p.add_argument("--no-reject", action="store_true", help="always name the nearest training label (never 'unknown')")
     p.add_argument("--json", type=checks.output_path, help="predictions JSON file")
     p.set_defaults(run=_recognise)
 
@@ -601,19 +749,30 @@ def _bench(args) -> int:
                 train = [t.path for t in data.select("walk") if t.subject not in {"35", "10"}]
                 model, _ = learn(train, "walk", progress=_progress("learning the walk model"))
         result = run_bench(
-            model, paths, every=args.every, seed=args.seed,
+            model,
+            paths,
+            every=args.every,
+            seed=args.seed,
             condensation=ParticleOptions(particles=args.particles, layers=1),
             annealed=ParticleOptions(particles=args.annealed_particles, layers=args.layers),
-            noise_px=args.noise_px, drop=args.drop, options=_tracker_options(args), progress=_progress("benchmark"),
-            skeleton=args.skeleton, camera=args.camera,
-        )  # fmt: skip
+            noise_px=args.noise_px,
+            drop=args.drop,
+            options=_tracker_options(args),
+            progress=_progress("benchmark"),
+            skeleton=args.skeleton,
+            camera=args.camera,
+        )
         lm = result["methods"]["lm"]
-        print(f"{len(paths)} sequences, every {args.every}. frame(s); same model, likelihood and initialisation; "
-              f"skeleton {args.skeleton}, camera {args.camera}")  # fmt: skip
+        print(
+            f"{len(paths)} sequences, every {args.every}. frame(s); same model, likelihood and initialisation; "
+            f"skeleton {args.skeleton}, camera {args.camera}"
+        )
         print(f"{'method':16s}{'frames/s':>12s}{'3D mm':>10s}{'MPJPE':>8s}{'2D px':>9s}{'fps ratio LM/method':>22s}")
         for name, r in result["methods"].items():
-            print(f"{name:16s}{r['fps']:12.1f}{r['mean_3d_mm']:10.1f}{r['mpjpe_mm']:8.1f}{r['mean_2d_px']:9.2f}"
-                  f"{lm['fps'] / r['fps']:22.1f}")  # fmt: skip
+            print(
+                f"{name:16s}{r['fps']:12.1f}{r['mean_3d_mm']:10.1f}{r['mpjpe_mm']:8.1f}{r['mean_2d_px']:9.2f}"
+                f"{lm['fps'] / r['fps']:22.1f}"
+            )
         print(f"speed-up of LM over the annealed particle filter: {result['speedup_vs_annealed_pf']:.1f}x")
         print(f"LM tracking alone (without its start search): {result['lm_track_only_fps']:.0f} frames/s")
         if json_out is not None:
@@ -667,28 +826,59 @@ def _demo(args) -> int:
             warnings.simplefilter("ignore")
             model, rep = learn(train, "walk", progress=_progress("learning walk model"))
         model.save(out / "walk_model.npz")
-        print(f"walk model: {len(rep.segments)} cycles of subjects {sorted({g.subject for g in rep.segments})}, "
-              f"m={model.n_components}, Q(m)={model.pca.q(model.n_components):.3f}, learned in {rep.seconds:.1f} s")  # fmt: skip
-        online, _ = evaluate_sequence(model, test.path, TrackerOptions(window=3), every=args.every, refinement=None,
-                                      progress=lambda stage: _progress(f"{stage} {test.name} (online)"))  # fmt: skip
-        seq, result = evaluate_sequence(model, test.path, TrackerOptions(window=3), every=args.every,
-                                        progress=lambda stage: _progress(f"{stage} {test.name}"))  # fmt: skip
-        user, _ = evaluate_sequence(model, test.path, TrackerOptions(window=3), every=args.every, skeleton="estimated",
-                                    camera="intrinsics", progress=lambda stage: _progress(f"{stage} {test.name} (user)"))  # fmt: skip
-        print(f"tracked held-out walk {test.name} (subject {test.subject}) from its 2D joint projections "
-              f"at {seq.fps:g} fps (every {args.every}. mocap frame), {seq.frames} frames:")  # fmt: skip
+        print(
+            f"walk model: {len(rep.segments)} cycles of subjects {sorted({g.subject for g in rep.segments})}, "
+            f"m={model.n_components}, Q(m)={model.pca.q(model.n_components):.3f}, learned in {rep.seconds:.1f} s"
+        )
+        online, _ = evaluate_sequence(
+            model,
+            test.path,
+            TrackerOptions(window=3),
+            every=args.every,
+            refinement=None,
+            progress=lambda stage: _progress(f"{stage} {test.name} (online)"),
+        )
+        seq, result = evaluate_sequence(
+            model,
+            test.path,
+            TrackerOptions(window=3),
+            every=args.every,
+            progress=lambda stage: _progress(f"{stage} {test.name}"),
+        )
+        user, _ = evaluate_sequence(
+            model,
+            test.path,
+            TrackerOptions(window=3),
+            every=args.every,
+            skeleton="estimated",
+            camera="intrinsics",
+            progress=lambda stage: _progress(f"{stage} {test.name} (user)"),
+        )
+        print(
+            f"tracked held-out walk {test.name} (subject {test.subject}) from its 2D joint projections "
+            f"at {seq.fps:g} fps (every {args.every}. mocap frame), {seq.frames} frames:"
+        )
         print("  lab protocol (the subject's own skeleton, the full camera):")
         for label, r in (("sliding window (online)", online), ("+ whole-sequence refinement", seq)):
-            print(f"    {label:40s} 2D {r.mean_2d_px:.2f} px, 3D {r.mean_3d_mm:.1f} mm (MPJPE {r.mpjpe_mm:.1f}), "
-                  f"joint angle {r.mean_angle_rad:.3f} rad; {r.frames / r.seconds:.0f} frames/s")  # fmt: skip
+            print(
+                f"    {label:40s} 2D {r.mean_2d_px:.2f} px, 3D {r.mean_3d_mm:.1f} mm (MPJPE {r.mpjpe_mm:.1f}), "
+                f"joint angle {r.mean_angle_rad:.3f} rad; {r.frames / r.seconds:.0f} frames/s"
+            )
         print("  as a user meets it (only the subject's height and the camera's intrinsics):")
-        print(f"    {'body and camera pose estimated, refined':40s} 2D {user.mean_2d_px:.2f} px, "
-              f"3D {user.mean_3d_mm:.1f} mm (MPJPE {user.mpjpe_mm:.1f}, PA-MPJPE {user.pa_mpjpe_mm:.1f}); "
-              f"{user.frames / user.seconds:.0f} frames/s")  # fmt: skip
+        print(
+            f"    {'body and camera pose estimated, refined':40s} 2D {user.mean_2d_px:.2f} px, "
+            f"3D {user.mean_3d_mm:.1f} mm (MPJPE {user.mpjpe_mm:.1f}, PA-MPJPE {user.pa_mpjpe_mm:.1f}); "
+            f"{user.frames / user.seconds:.0f} frames/s"
+        )
         write_bvh(result.motion(), out / f"{test.name}_tracked.bvh")
         cam = seq.camera
-        overlay_strip(cam, result.joints3d, cam.project(seq.arrays["joints3d_true"]), result.skeleton.parents,
-                      out / f"{test.name}_overlay.png")  # fmt: skip
+        overlay_strip(
+            cam,
+            result.joints3d,
+            cam.project(seq.arrays["joints3d_true"]),
+            result.skeleton.parents,
+            out / f"{test.name}_overlay.png",
+        )
         model_report(model, out / "report")
         written = outputs.commit()
     print(
@@ -703,12 +893,21 @@ def register_demo(sub) -> None:
     p = sub.add_parser("demo", help="learn a walk model from the bundled data and track a held-out walk")
     p.add_argument("-o", "--output", default="eigenmotion-demo", type=checks.output_path, help="folder")
     p.add_argument("--trial", default="35_01", help="bundled held-out walk to track (subject 35 or 10)")
-    p.add_argument("--every", type=checks.positive_int, default=4,
-                   help="track every k-th mocap frame (4: 30 fps, as video)")  # fmt: skip
+    p.add_argument(
+        "--every", type=checks.positive_int, default=4, help="track every k-th mocap frame (4: 30 fps, as video)"
+    )
     p.set_defaults(run=_demo)
 
 
 REGISTRY = [
-    register_info, register_learn, register_sample, register_report, register_track, register_evaluate,
-    register_recognise, register_bench, register_demo, register_detect,
-]  # fmt: skip
+    register_info,
+    register_learn,
+    register_sample,
+    register_report,
+    register_track,
+    register_evaluate,
+    register_recognise,
+    register_bench,
+    register_demo,
+    register_detect,
+]

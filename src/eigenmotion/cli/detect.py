@@ -23,8 +23,10 @@ def _detect(args) -> int:
     out = det.write(args.output)
     w, h = det.image_size
     rate = f" --fps {det.fps:g}" if det.fps else ""
-    print(f"wrote {out} (mediapipe33 layout, {det.frames} frames of {w}x{h}; "
-          f"track it with --keypoints {out}{rate} and a camera of that image size)")  # fmt: skip
+    print(
+        f"wrote {out} (mediapipe33 layout, {det.frames} frames of {w}x{h}; "
+        f"track it with --keypoints {out}{rate} and a camera of that image size)"
+    )
     return 0
 
 
@@ -42,8 +44,13 @@ def register_detect(sub) -> None:
     p.add_argument("source", help="video file (.mp4, .avi, ...) or folder of frames (.png / .jpg, in name order)")
     p.add_argument("-o", "--output", required=True, help="keypoint JSON to write (MediaPipe-33 layout)")
     p.add_argument("--fps", type=float, help="frame rate (default: the video's; 30 for a folder of frames)")
-    p.add_argument("--max-jump", type=float, default=0.2, metavar="SIZES",
-                   help="reject a detection whose landmarks move more than this many body sizes from the last "
-                   "accepted one (plus 3 body sizes per second elapsed; default 0.2)")  # fmt: skip
+    p.add_argument(
+        "--max-jump",
+        type=float,
+        default=0.2,
+        metavar="SIZES",
+        help="reject a detection whose landmarks move more than this many body sizes from the last "
+        "accepted one (plus 3 body sizes per second elapsed; default 0.2)",
+    )
     p.add_argument("--min-confidence", type=float, default=0.5, help="MediaPipe's person detection confidence")
     p.set_defaults(run=_detect)

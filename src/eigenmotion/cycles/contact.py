@@ -20,8 +20,7 @@ from ..retarget.families import landmark
 CONTACT_POINTS = ("l_ankle", "l_toe", "r_ankle", "r_toe")
 
 
-def foot_contact(motion: Motion, max_speed: float = 0.35, max_height: float = 0.05,
-                 smooth_s: float = 0.05) -> NDArray:  # fmt: skip
+def foot_contact(motion: Motion, max_speed: float = 0.35, max_height: float = 0.05, smooth_s: float = 0.05) -> NDArray:
     """(T, 4) booleans: each of :data:`CONTACT_POINTS` on the floor, frame by frame."""
     sk = motion.skeleton
     idx = [sk.index(landmark(sk, name)) for name in CONTACT_POINTS]

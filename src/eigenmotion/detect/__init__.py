@@ -13,6 +13,17 @@ from .follow import MEDIAPIPE_MIRROR, Decision, FollowOptions, PersonFollower
 from .frames import FrameSource, MissingExtraError, open_frames, read_image
 
 __all__ = [
-    "MEDIAPIPE_MIRROR", "Decision", "Detections", "FollowOptions", "FrameSource", "MissingExtraError", "PersonFollower", "PoseEstimator",
-    "clean_landmarks", "detect_frames", "detect_pose", "open_frames", "read_image",
-]  # fmt: skip
+    "MEDIAPIPE_MIRROR",
+    "Decision",
+    "Detections",
+    "FollowOptions",
+    "FrameSource",
+    "MissingExtraError",
+    "PersonFollower",
+    "PoseEstimator",
+    "clean_landmarks",
+    "detect_frames",
+    "detect_pose",
+    "open_frames",
+    "read_image",
+]

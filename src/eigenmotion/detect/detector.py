@@ -125,10 +125,14 @@ class Detections:
             entry: dict = {"frame": t, "image_size": [w, h], "landmarks": []}
             if lm is not None:
                 entry["landmarks"] = [
-                    {"x": round(float(x), 5), "y": round(float(y), 5), "z": round(float(z), 5),
-                     "visibility": round(float(v), 4)}
+                    {
+                        "x": round(float(x), 5),
+                        "y": round(float(y), 5),
+                        "z": round(float(z), 5),
+                        "visibility": round(float(v), 4),
+                    }
                     for x, y, z, v in lm
-                ]  # fmt: skip
+                ]
             frames.append(entry)
         return frames
 
@@ -242,9 +246,15 @@ def detect_pose(
         estimator = MediaPipePose(video=True, min_detection=min_detection)
     try:
         return detect_frames(
-            frames, (frames.width, frames.height), estimator, fps=frames.fps, follow=follow, progress=progress,
-            total=frames.frames, source=str(frames.path),
-        )  # fmt: skip
+            frames,
+            (frames.width, frames.height),
+            estimator,
+            fps=frames.fps,
+            follow=follow,
+            progress=progress,
+            total=frames.frames,
+            source=str(frames.path),
+        )
     finally:
         if own:
             estimator.close()

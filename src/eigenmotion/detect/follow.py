@@ -43,8 +43,41 @@ def body_size(points: NDArray, used: NDArray) -> float:
 
 
 # MediaPipe Pose's landmarks with left and right exchanged (nose 0 stays; eyes, ears, mouth, limbs, feet swap)
-MEDIAPIPE_MIRROR: tuple[int, ...] = (0, 4, 5, 6, 1, 2, 3, 8, 7, 10, 9, 12, 11, 14, 13, 16, 15, 18, 17, 20, 19,
-                                     22, 21, 24, 23, 26, 25, 28, 27, 30, 29, 32, 31)  # fmt: skip
+MEDIAPIPE_MIRROR: tuple[int, ...] = (
+    0,
+    4,
+    5,
+    6,
+    1,
+    2,
+    3,
+    8,
+    7,
+    10,
+    9,
+    12,
+    11,
+    14,
+    13,
+    16,
+    15,
+    18,
+    17,
+    20,
+    19,
+    22,
+    21,
+    24,
+    23,
+    26,
+    25,
+    28,
+    27,
+    30,
+    29,
+    32,
+    31,
+)
 
 
 @dataclass(frozen=True)

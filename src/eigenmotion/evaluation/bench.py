@@ -26,11 +26,19 @@ from .protocol import (
 
 
 def run_bench(
-    model: MotionModel, paths: Sequence[str | Path], every: int = 4, seed: int = 0,
-    condensation: ParticleOptions | None = None, annealed: ParticleOptions | None = None,
-    options: TrackerOptions | None = None, noise_px: float = 0.0, drop: float = 0.0, skeleton: str = "own",
-    camera: str = "full", progress: Callable[[int, int], None] | None = None,
-) -> dict:  # fmt: skip
+    model: MotionModel,
+    paths: Sequence[str | Path],
+    every: int = 4,
+    seed: int = 0,
+    condensation: ParticleOptions | None = None,
+    annealed: ParticleOptions | None = None,
+    options: TrackerOptions | None = None,
+    noise_px: float = 0.0,
+    drop: float = 0.0,
+    skeleton: str = "own",
+    camera: str = "full",
+    progress: Callable[[int, int], None] | None = None,
+) -> dict:
     """Frames/s and 3D error of each method. All methods start from the same automatic
     initialisation (phase, heading and root of the LM tracker's start search), whose time
     is counted for every method. ``lm`` is the online sliding-window tracker (the paper's
@@ -47,8 +55,12 @@ def run_bench(
     condensation = condensation or ParticleOptions(particles=2000, layers=1)
     annealed = annealed or ParticleOptions(particles=500, layers=5)
     per_method: dict[str, list[SequenceResult]] = {
-        "lm": [], "lm_refined": [], "no_prior": [], "condensation": [], "annealed_pf": []
-    }  # fmt: skip
+        "lm": [],
+        "lm_refined": [],
+        "no_prior": [],
+        "condensation": [],
+        "annealed_pf": [],
+    }
     rng = np.random.default_rng(seed)
     track_only = [0.0, 0]
     steps = len(per_method) * len(paths)
@@ -72,9 +84,16 @@ def run_bench(
         if camera != "full":
             terms = partial(projection_terms, keypoints=seq.keypoints, joints=seq.joints)
             cam = track_observations(
-                model, terms, seq.n_frames, seq.fps, cam, estimate_pose=True, skeleton=skel, options=opts,
+                model,
+                terms,
+                seq.n_frames,
+                seq.fps,
+                cam,
+                estimate_pose=True,
+                skeleton=skel,
+                options=opts,
                 refinement=None,
-            ).camera  # fmt: skip
+            ).camera
         term = JointProjectionTerm(cam, seq.keypoints, seq.joints)
         tracker = Tracker(model, skel, options or TrackerOptions())
         mu0, g0 = tracker.initialise([term], seq.n_frames, seq.fps)
@@ -107,8 +126,14 @@ def run_bench(
     methods = {}
     for name, results in per_method.items():
         agg = aggregate(results)
-        methods[name] = {"fps": agg["tracking_fps"], "mean_3d_mm": agg["mean_3d_mm"], "mpjpe_mm": agg["mpjpe_mm"],
-                         "pa_mpjpe_mm": agg["pa_mpjpe_mm"], "mean_2d_px": agg["mean_2d_px"], "frames": agg["frames"]}  # fmt: skip
+        methods[name] = {
+            "fps": agg["tracking_fps"],
+            "mean_3d_mm": agg["mean_3d_mm"],
+            "mpjpe_mm": agg["mpjpe_mm"],
+            "pa_mpjpe_mm": agg["pa_mpjpe_mm"],
+            "mean_2d_px": agg["mean_2d_px"],
+            "frames": agg["frames"],
+        }
     return {
         "methods": methods,
         "speedup_vs_annealed_pf": methods["lm"]["fps"] / max(methods["annealed_pf"]["fps"], 1e-12),

@@ -49,8 +49,15 @@ SKELETONS = ("own", "model", "estimated")
 CAMERAS = ("full", "intrinsics", "guess")
 
 
-def virtual_camera(points: NDArray, view: str | float = "side", width: int = 640, height: int = 480,
-                   focal: float = 600.0, margin: float = 0.05, elevation: float = 0.0) -> Camera:  # fmt: skip
+def virtual_camera(
+    points: NDArray,
+    view: str | float = "side",
+    width: int = 640,
+    height: int = 480,
+    focal: float = 600.0,
+    margin: float = 0.05,
+    elevation: float = 0.0,
+) -> Camera:
     """A camera whose image holds every point of the sequence, the root centred at mid-sequence.
 
     ``view`` is the angle (degrees) between the viewing direction and the direction of travel:
@@ -85,9 +92,11 @@ def virtual_camera(points: NDArray, view: str | float = "side", width: int = 640
         z = cam.to_camera(points.reshape(-1, 3))[:, 2]
         inside = (
             np.all(z > 0.1)
-            and uv[:, 0].min() >= margin * width and uv[:, 0].max() <= (1 - margin) * width
-            and uv[:, 1].min() >= margin * height and uv[:, 1].max() <= (1 - margin) * height
-        )  # fmt: skip
+            and uv[:, 0].min() >= margin * width
+            and uv[:, 0].max() <= (1 - margin) * width
+            and uv[:, 1].min() >= margin * height
+            and uv[:, 1].max() <= (1 - margin) * height
+        )
         lo, hi = (lo, dist) if inside else (dist, hi)
     return Camera.look_at(mid - view_dir * hi, mid, focal, width, height)
 
@@ -116,9 +125,23 @@ class SequenceResult:
     camera_true: Camera = field(kw_only=True, repr=False)
 
     def summary(self) -> dict:
-        return {k: getattr(self, k) for k in ("path", "frames", "fps", "mean_2d_px", "mean_3d_mm", "mpjpe_mm",
-                                               "pa_mpjpe_mm", "mean_angle_rad", "seconds", "reinitialised",
-                                               "outside_model_fraction", "inputs")}  # fmt: skip
+        return {
+            k: getattr(self, k)
+            for k in (
+                "path",
+                "frames",
+                "fps",
+                "mean_2d_px",
+                "mean_3d_mm",
+                "mpjpe_mm",
+                "pa_mpjpe_mm",
+                "mean_angle_rad",
+                "seconds",
+                "reinitialised",
+                "outside_model_fraction",
+                "inputs",
+            )
+        }
 
 
 def procrustes_aligned(pred: NDArray, truth: NDArray) -> NDArray:
@@ -186,9 +209,15 @@ class SyntheticSequence:
 
 
 def synthetic_sequence(
-    path: str | Path | Motion, joints: str = "all", noise_px: float = 0.0, drop: float = 0.0, seed: int = 0,
-    view: str = "side", every: int = 1, elevation: float = 0.0,
-) -> SyntheticSequence:  # fmt: skip
+    path: str | Path | Motion,
+    joints: str = "all",
+    noise_px: float = 0.0,
+    drop: float = 0.0,
+    seed: int = 0,
+    view: str = "side",
+    every: int = 1,
+    elevation: float = 0.0,
+) -> SyntheticSequence:
     """Project a mocap file (or a loaded Motion) through the protocol's virtual camera, with
     optional noise and drops."""
     motion = (path if isinstance(path, Motion) else load_motion(path)).without_leading_rest_frame()[::every]
@@ -210,9 +239,13 @@ def synthetic_sequence(
 
 
 def score(
-    seq: SyntheticSequence, result: TrackResult, seconds: float, camera: Camera | None = None,
-    inputs: dict | None = None, outside: OutsideModel | None = None,
-) -> SequenceResult:  # fmt: skip
+    seq: SyntheticSequence,
+    result: TrackResult,
+    seconds: float,
+    camera: Camera | None = None,
+    inputs: dict | None = None,
+    outside: OutsideModel | None = None,
+) -> SequenceResult:
     """The protocol's errors of a tracked sequence; ``camera`` is the one the result is
     expressed with (default: the protocol's), compared in the cameras' own coordinates; and,
     given, which frames are outside the model."""
@@ -224,17 +257,34 @@ def score(
     g_true = np.concatenate([truth_canon.root_position, truth_canon.root_rotation], axis=1)
     eang = joint_angle_error(skel, g_true, truth_canon.angles, result.g, result.angles)
     names = [FAMILY_MAPS[seq.family][c] for c in CANONICAL_JOINTS]
-    arrays = {"joint_names": np.array(names), "joints3d": result.joints3d, "joints3d_true": truth,
-              "alpha": result.alpha, "mu": result.mu, "g": result.g}  # fmt: skip
+    arrays = {
+        "joint_names": np.array(names),
+        "joints3d": result.joints3d,
+        "joints3d_true": truth,
+        "alpha": result.alpha,
+        "mu": result.mu,
+        "g": result.g,
+    }
     if outside is not None:
         arrays["outside_model"] = outside.outside_model
         arrays.update({f"trust_{k}": v for k, v in outside.scores.items()})
     return SequenceResult(
-        seq.path, seq.n_frames, seq.fps, float(e2d.mean()), float(e_abs.mean() * 1000), float(eang.mean()), seconds,
-        list(result.reinitialised), outside.outside_model_fraction if outside is not None else None, arrays,
-        float(e_rel.mean() * 1000), float(e_pa.mean() * 1000), dict(inputs or {}),
-        camera=used, camera_true=cam,
-    )  # fmt: skip
+        seq.path,
+        seq.n_frames,
+        seq.fps,
+        float(e2d.mean()),
+        float(e_abs.mean() * 1000),
+        float(eang.mean()),
+        seconds,
+        list(result.reinitialised),
+        outside.outside_model_fraction if outside is not None else None,
+        arrays,
+        float(e_rel.mean() * 1000),
+        float(e_pa.mean() * 1000),
+        dict(inputs or {}),
+        camera=used,
+        camera_true=cam,
+    )
 
 
 def evaluate_sequence(
@@ -295,10 +345,18 @@ def evaluate_sequence(
         judged = outside_model(tracker, terms, result, refinement=refinement)
         return score(seq, result, time.perf_counter() - started, inputs=inputs, outside=judged), result
     out = track_observations(
-        model, partial(projection_terms, keypoints=seq.keypoints, joints=seq.joints), seq.n_frames, seq.fps, cam,
-        estimate_pose=camera != "full", skeleton=skel_given, body=body, options=opts, refinement=refinement,
+        model,
+        partial(projection_terms, keypoints=seq.keypoints, joints=seq.joints),
+        seq.n_frames,
+        seq.fps,
+        cam,
+        estimate_pose=camera != "full",
+        skeleton=skel_given,
+        body=body,
+        options=opts,
+        refinement=refinement,
         progress=progress,
-    )  # fmt: skip
+    )
     if out.notes:
         inputs["notes"] = out.notes
     seconds = time.perf_counter() - started
@@ -313,9 +371,15 @@ def projection_terms(camera: Camera, keypoints: NDArray, joints: NDArray) -> lis
 
 
 def protocol_inputs(
-    model: MotionModel, seq: SyntheticSequence, path: str | Path | Motion, skeleton: str, camera: str,
-    focal_scale: float, options: TrackerOptions, body_prior: BodyPrior | None = None,
-) -> tuple[Camera, Skeleton | None, BodyFit | None]:  # fmt: skip
+    model: MotionModel,
+    seq: SyntheticSequence,
+    path: str | Path | Motion,
+    skeleton: str,
+    camera: str,
+    focal_scale: float,
+    options: TrackerOptions,
+    body_prior: BodyPrior | None = None,
+) -> tuple[Camera, Skeleton | None, BodyFit | None]:
     """What the protocol hands the tracker (see :func:`evaluate_sequence`): the camera (with
     ``camera="full"`` the protocol's, else its intrinsics, or guessed ones, times
     ``focal_scale``, marked unposed), and either a skeleton or a body to estimate at the
@@ -324,8 +388,7 @@ def protocol_inputs(
     k = given.K.copy() if camera != "guess" else guess_intrinsics(given.width, given.height)
     k[0, 0] *= focal_scale
     k[1, 1] *= focal_scale
-    cam = Camera(k, given.R_cam_world, given.t_cam_world, given.width, given.height, given.dist,
-                 posed=camera == "full")  # fmt: skip
+    cam = Camera(k, given.R_cam_world, given.t_cam_world, given.width, given.height, given.dist, posed=camera == "full")
     own = seq.truth_canonical.skeleton
     if skeleton == "own":
         return cam, own, None

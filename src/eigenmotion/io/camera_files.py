@@ -53,9 +53,17 @@ def _from_opencv_fields(d: dict, path) -> Camera:
     posed = any(key in d for key in ("R", "rvec", "T", "tvec", "t")) and d.get("posed", True) is not False
     width = int(d.get("image_width", d.get("width", 640)))
     height = int(d.get("image_height", d.get("height", 480)))
-    return _camera(path, K=k, R_cam_world=r, t_cam_world=t, width=width, height=height,
-                   dist=None if dist is None else _matrix(dist, path, "distortion"), name=str(d.get("name", "cam")),
-                   posed=posed)  # fmt: skip
+    return _camera(
+        path,
+        K=k,
+        R_cam_world=r,
+        t_cam_world=t,
+        width=width,
+        height=height,
+        dist=None if dist is None else _matrix(dist, path, "distortion"),
+        name=str(d.get("name", "cam")),
+        posed=posed,
+    )
 
 
 def _parse_opencv_yaml(text: str, path) -> dict:
@@ -90,9 +98,10 @@ def _parse_opencv_yaml(text: str, path) -> dict:
                 node[sm.group(1)] = value
             try:
                 out[key] = {
-                    "rows": int(node["rows"]), "cols": int(node["cols"]),
+                    "rows": int(node["rows"]),
+                    "cols": int(node["cols"]),
                     "data": [float(v) for v in node["data"].strip("[]").replace(",", " ").split()],
-                }  # fmt: skip
+                }
             except (KeyError, ValueError) as exc:
                 raise MotionFileError(f"matrix {key!r} is malformed ({exc})", path, i) from exc
         else:
@@ -119,14 +128,21 @@ def read_cameras(path: str | Path) -> list[Camera]:
             if not isinstance(c, dict) or "matrix" not in c:
                 continue
             size = c.get("size", [640, 480])
-            cams.append(_camera(
-                p, K=_matrix(c["matrix"], p, f"{key}.matrix", (3, 3)),
-                R_cam_world=Rotation.from_rotvec(_matrix(c.get("rotation", [0, 0, 0]), p, f"{key}.rotation", (3,))).as_matrix(),
-                t_cam_world=_matrix(c.get("translation", [0, 0, 0]), p, f"{key}.translation", (3,)),
-                width=int(size[0]), height=int(size[1]),
-                dist=_matrix(c["distortions"], p, f"{key}.distortions") if "distortions" in c else None,
-                name=str(c.get("name", key)), posed="rotation" in c or "translation" in c,
-            ))  # fmt: skip
+            cams.append(
+                _camera(
+                    p,
+                    K=_matrix(c["matrix"], p, f"{key}.matrix", (3, 3)),
+                    R_cam_world=Rotation.from_rotvec(
+                        _matrix(c.get("rotation", [0, 0, 0]), p, f"{key}.rotation", (3,))
+                    ).as_matrix(),
+                    t_cam_world=_matrix(c.get("translation", [0, 0, 0]), p, f"{key}.translation", (3,)),
+                    width=int(size[0]),
+                    height=int(size[1]),
+                    dist=_matrix(c["distortions"], p, f"{key}.distortions") if "distortions" in c else None,
+                    name=str(c.get("name", key)),
+                    posed="rotation" in c or "translation" in c,
+                )
+            )
         if not cams:
             raise MotionFileError("no camera tables (with 'matrix') in the TOML file", p)
         return cams
@@ -166,12 +182,19 @@ def write_cameras(path: str | Path, cameras: list[Camera]) -> Path:
 
         def mat(name, a):
             a = np.atleast_2d(a)
-            return (f"{name}: !!opencv-matrix\n   rows: {a.shape[0]}\n   cols: {a.shape[1]}\n   dt: d\n"
-                    f"   data: [ {', '.join(repr(float(v)) for v in a.reshape(-1))} ]\n")  # fmt: skip
+            return (
+                f"{name}: !!opencv-matrix\n   rows: {a.shape[0]}\n   cols: {a.shape[1]}\n   dt: d\n"
+                f"   data: [ {', '.join(repr(float(v)) for v in a.reshape(-1))} ]\n"
+            )
 
         dist = c.dist if c.dist is not None else np.zeros(5)
-        text = (f"%YAML:1.0\n---\nimage_width: {c.width}\nimage_height: {c.height}\n" + mat("camera_matrix", c.K)
-                + mat("distortion_coefficients", dist[None]) + mat("R", c.R_cam_world) + mat("T", c.t_cam_world[:, None]))  # fmt: skip
+        text = (
+            f"%YAML:1.0\n---\nimage_width: {c.width}\nimage_height: {c.height}\n"
+            + mat("camera_matrix", c.K)
+            + mat("distortion_coefficients", dist[None])
+            + mat("R", c.R_cam_world)
+            + mat("T", c.t_cam_world[:, None])
+        )
     else:
         text = json.dumps([c.to_dict() for c in cameras] if len(cameras) > 1 else cameras[0].to_dict(), indent=2)
     tmp = p.with_name(p.name + ".tmp")

@@ -50,9 +50,14 @@ def asf_channel_layout(path: str | Path) -> list[tuple[str, list[str]]]:
 
 
 def read_cmu_mat(
-    path: str | Path, asf: str | Path, subject: str = "35", trial_numbers=CMU35_TRIALS, fps: float = 30.0,
-    matrix: str = "Y", labels: str = "lbls",
-) -> list[Motion]:  # fmt: skip
+    path: str | Path,
+    asf: str | Path,
+    subject: str = "35",
+    trial_numbers=CMU35_TRIALS,
+    fps: float = 30.0,
+    matrix: str = "Y",
+    labels: str = "lbls",
+) -> list[Motion]:
     """One Motion per trial of a CMU channel matrix (``.mat`` or ``.mat.gz``)."""
     p = Path(path)
     if not p.is_file():

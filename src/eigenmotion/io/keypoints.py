@@ -25,19 +25,77 @@ from ..retarget.canonical import CANONICAL_JOINTS
 
 # detector joint index -> canonical joint
 LAYOUTS: dict[str, dict[int, str]] = {
-    "coco17": {0: "head", 5: "l_shoulder", 6: "r_shoulder", 7: "l_elbow", 8: "r_elbow", 9: "l_wrist", 10: "r_wrist",
-               11: "l_hip", 12: "r_hip", 13: "l_knee", 14: "r_knee", 15: "l_ankle", 16: "r_ankle"},
-    "body25": {0: "head", 1: "chest", 2: "r_shoulder", 3: "r_elbow", 4: "r_wrist", 5: "l_shoulder", 6: "l_elbow",
-               7: "l_wrist", 8: "pelvis", 9: "r_hip", 10: "r_knee", 11: "r_ankle", 12: "l_hip", 13: "l_knee",
-               14: "l_ankle", 19: "l_toe", 22: "r_toe"},
+    "coco17": {
+        0: "head",
+        5: "l_shoulder",
+        6: "r_shoulder",
+        7: "l_elbow",
+        8: "r_elbow",
+        9: "l_wrist",
+        10: "r_wrist",
+        11: "l_hip",
+        12: "r_hip",
+        13: "l_knee",
+        14: "r_knee",
+        15: "l_ankle",
+        16: "r_ankle",
+    },
+    "body25": {
+        0: "head",
+        1: "chest",
+        2: "r_shoulder",
+        3: "r_elbow",
+        4: "r_wrist",
+        5: "l_shoulder",
+        6: "l_elbow",
+        7: "l_wrist",
+        8: "pelvis",
+        9: "r_hip",
+        10: "r_knee",
+        11: "r_ankle",
+        12: "l_hip",
+        13: "l_knee",
+        14: "l_ankle",
+        19: "l_toe",
+        22: "r_toe",
+    },
     # OpenPose BODY_25B: COCO-17, then 17 neck, 18 head top, 19-21 left big toe / small toe / heel, 22-24 right
-    "body25b": {0: "head", 5: "l_shoulder", 6: "r_shoulder", 7: "l_elbow", 8: "r_elbow", 9: "l_wrist", 10: "r_wrist",
-                11: "l_hip", 12: "r_hip", 13: "l_knee", 14: "r_knee", 15: "l_ankle", 16: "r_ankle", 17: "chest",
-                19: "l_toe", 22: "r_toe"},
-    "mediapipe33": {0: "head", 11: "l_shoulder", 12: "r_shoulder", 13: "l_elbow", 14: "r_elbow", 15: "l_wrist",
-                    16: "r_wrist", 23: "l_hip", 24: "r_hip", 25: "l_knee", 26: "r_knee", 27: "l_ankle",
-                    28: "r_ankle", 31: "l_toe", 32: "r_toe"},
-}  # fmt: skip
+    "body25b": {
+        0: "head",
+        5: "l_shoulder",
+        6: "r_shoulder",
+        7: "l_elbow",
+        8: "r_elbow",
+        9: "l_wrist",
+        10: "r_wrist",
+        11: "l_hip",
+        12: "r_hip",
+        13: "l_knee",
+        14: "r_knee",
+        15: "l_ankle",
+        16: "r_ankle",
+        17: "chest",
+        19: "l_toe",
+        22: "r_toe",
+    },
+    "mediapipe33": {
+        0: "head",
+        11: "l_shoulder",
+        12: "r_shoulder",
+        13: "l_elbow",
+        14: "r_elbow",
+        15: "l_wrist",
+        16: "r_wrist",
+        23: "l_hip",
+        24: "r_hip",
+        25: "l_knee",
+        26: "r_knee",
+        27: "l_ankle",
+        28: "r_ankle",
+        31: "l_toe",
+        32: "r_toe",
+    },
+}
 SIZES = {"coco17": 17, "body25": 25, "body25b": 25, "mediapipe33": 33}
 OPENPOSE_LAYOUTS = ("body25", "body25b")
 
@@ -174,8 +232,11 @@ def read_keypoints(
         guessed = None
     same_family = {guessed, layout} <= set(OPENPOSE_LAYOUTS)  # BODY_25 and BODY_25B files look alike
     if layout is not None and guessed is not None and guessed != layout and not same_family:
-        raise MotionFileError(f"these are {guessed} keypoints, not {layout}: give --layout {guessed} "
-                              "(or leave --layout out to detect it)", p)  # fmt: skip
+        raise MotionFileError(
+            f"these are {guessed} keypoints, not {layout}: give --layout {guessed} "
+            "(or leave --layout out to detect it)",
+            p,
+        )
     layout = layout or guessed
     if layout == "coco17":
         anns = d["annotations"] if isinstance(d, dict) and "annotations" in d else d
@@ -191,15 +252,17 @@ def read_keypoints(
                 raise MotionFileError(f"annotation {k}: image_id {a['image_id']!r} is not a frame number", p) from None
             by_frame.setdefault(image_id, []).append(a)
         first, last = min(by_frame), max(by_frame)
-        frames = [_best_person(by_frame.get(i, []), "keypoints", "coco17", p, f"image_id {i}")
-                  for i in range(first, last + 1)]  # fmt: skip
+        frames = [
+            _best_person(by_frame.get(i, []), "keypoints", "coco17", p, f"image_id {i}") for i in range(first, last + 1)
+        ]
         return _assemble("coco17", frames, p)
     if layout in OPENPOSE_LAYOUTS:
         items = d if isinstance(d, list) else [d]
         if not all(isinstance(f, dict) for f in items):
             raise MotionFileError('OpenPose keypoints must be frames, each {"people": [...]}', p)
-        frames = [_best_person(f.get("people", []), "pose_keypoints_2d", layout, p, f"frame {i}")
-                  for i, f in enumerate(items)]  # fmt: skip
+        frames = [
+            _best_person(f.get("people", []), "pose_keypoints_2d", layout, p, f"frame {i}") for i, f in enumerate(items)
+        ]
         return _assemble(layout, frames, p)
     # mediapipe33
     if image_size is None:

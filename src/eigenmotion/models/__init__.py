@@ -21,4 +21,3 @@ __all__ = [
     "sample_phases",
     "spline_weights",
 ]
-

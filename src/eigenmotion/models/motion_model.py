@@ -230,21 +230,35 @@ class MotionModel:
             arrays.update(parents=base.parents, pre_rotations=base.pre_rotations, limits=base.limits)
             meta.update(joint_axes=list(base.joint_axes), convention=base.convention, family=base.family)
         try:
-            skel = Skeleton(tuple(meta["joints"]), arrays["parents"], arrays["offsets"], tuple(meta["joint_axes"]),
-                            arrays["pre_rotations"], arrays["limits"], meta["convention"], meta["family"])  # fmt: skip
+            skel = Skeleton(
+                tuple(meta["joints"]),
+                arrays["parents"],
+                arrays["offsets"],
+                tuple(meta["joint_axes"]),
+                arrays["pre_rotations"],
+                arrays["limits"],
+                meta["convention"],
+                meta["family"],
+            )
         except (KeyError, ValueError) as exc:
             raise MotionFileError(f"model skeleton is malformed ({exc})", p) from exc
         if skel.n_dofs != arrays["mean"].shape[-1]:
             raise MotionFileError("model skeleton and eigen-motions disagree on the number of joint angles", p)
         contact = arrays.get("contact")
-        if contact is not None and (contact.ndim != 3 or contact.shape[1:] != (arrays["mean"].shape[0], 4)
-                                    or not np.all(np.isfinite(contact))):  # fmt: skip
-            raise MotionFileError(f"model field 'contact' must be finite, (M, {arrays['mean'].shape[0]}, 4); "
-                                  f"got shape {contact.shape}", p)  # fmt: skip
+        if contact is not None and (
+            contact.ndim != 3 or contact.shape[1:] != (arrays["mean"].shape[0], 4) or not np.all(np.isfinite(contact))
+        ):
+            raise MotionFileError(
+                f"model field 'contact' must be finite, (M, {arrays['mean'].shape[0]}, 4); got shape {contact.shape}", p
+            )
         pca = PCAMotionModel.from_arrays(
-            arrays["mean"], arrays["components"], arrays["eigenvalues"], meta["cyclic"],
-            arrays["training_alpha"], int(meta["n_components"]),
-        )  # fmt: skip
+            arrays["mean"],
+            arrays["components"],
+            arrays["eigenvalues"],
+            meta["cyclic"],
+            arrays["training_alpha"],
+            int(meta["n_components"]),
+        )
         return cls(
             pca=pca,
             activity=meta["activity"],

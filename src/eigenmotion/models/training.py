@@ -97,8 +97,14 @@ def root_velocity(motion: Motion) -> NDArray:
     return np.stack([fwd, lat, v[:, 1], np.gradient(yaw) * motion.fps], axis=1)
 
 
-def normalise(motion: Motion, cycle: Cycle, key_phases: Sequence[float], n_samples: int, cyclic: bool,
-              contact: NDArray | None = None):  # fmt: skip
+def normalise(
+    motion: Motion,
+    cycle: Cycle,
+    key_phases: Sequence[float],
+    n_samples: int,
+    cyclic: bool,
+    contact: NDArray | None = None,
+):
     """Angles (S, D), root velocity (S, 4) and, given per-frame ``contact`` (T, 4), the contact
     fraction (S, 4, else None) of one cycle / swing at the model's sample phases."""
     mu = sample_phases(n_samples, cyclic)
@@ -135,8 +141,9 @@ def prepare_trial(raw: Motion, native: bool = False) -> PreparedTrial:
     motion = raw.without_leading_rest_frame()
     trimmed = len(raw) - len(motion)
     if native:
-        unwrapped = replace(motion, angles=np.unwrap(motion.angles, axis=0),
-                            root_rotation=np.unwrap(motion.root_rotation, axis=0))  # fmt: skip
+        unwrapped = replace(
+            motion, angles=np.unwrap(motion.angles, axis=0), root_rotation=np.unwrap(motion.root_rotation, axis=0)
+        )
         return PreparedTrial(unwrapped, detect_family(motion.skeleton), None, trimmed)
     res = retarget(motion)
     return PreparedTrial(res.motion, res.family, res.mean_error_mm, trimmed)
@@ -241,8 +248,14 @@ def learn_motions(
                 cuts = _given_cuts(key_frames[trial], prep.trimmed, cyc, len(canon), trial)
             else:
                 cuts = _detect(canon, cyc)
-            if native and prepared and (canon.skeleton.names != prepared[0][2].skeleton.names
-                                        or canon.skeleton.joint_axes != prepared[0][2].skeleton.joint_axes):  # fmt: skip
+            if (
+                native
+                and prepared
+                and (
+                    canon.skeleton.names != prepared[0][2].skeleton.names
+                    or canon.skeleton.joint_axes != prepared[0][2].skeleton.joint_axes
+                )
+            ):
                 raise MotionFileError("native learning needs one skeleton layout; this trial's differs", trial)
         except (MotionFileError, CycleDetectionError) as exc:
             reason = str(exc)
@@ -273,12 +286,23 @@ def learn_motions(
         for c in cuts:
             angles, rv, fraction = normalise(canon, c, key_phases, s, cyc, contact)
             report.segments.append(
-                TrainingSegment(trial_name(f), subject_of(f), family, label, c.keys, angles, rv,
-                                (c.keys[-1] - c.keys[0]) / canon.fps, mirrored, fraction)
-            )  # fmt: skip
+                TrainingSegment(
+                    trial_name(f),
+                    subject_of(f),
+                    family,
+                    label,
+                    c.keys,
+                    angles,
+                    rv,
+                    (c.keys[-1] - c.keys[0]) / canon.fps,
+                    mirrored,
+                    fraction,
+                )
+            )
     if len(report.segments) < 2:
-        reasons = "; ".join(why if Path(where).name in why else f"{Path(where).name}: {why}"
-                            for where, why in report.skipped[:3])  # fmt: skip
+        reasons = "; ".join(
+            why if Path(where).name in why else f"{Path(where).name}: {why}" for where, why in report.skipped[:3]
+        )
         more = f"; and {len(report.skipped) - 3} more" if len(report.skipped) > 3 else ""
         raise ValueError(
             f"too few {activity} motions to learn from: {len(report.segments)} found in {len(files)} trials"

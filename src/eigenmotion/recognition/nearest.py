@@ -130,8 +130,10 @@ def calibrate_styles(
     if len(set(labels)) < 2 or len(alpha) != len(labels):
         return RejectCalibration(None, empty, empty)
     idx = list(range(len(labels)))
-    unknown = [_nearest_distances(alpha, scale, [i for i in idx if labels[i] != lab], [i for i in idx if labels[i] == lab])
-               for lab in sorted(set(labels))]  # fmt: skip
+    unknown = [
+        _nearest_distances(alpha, scale, [i for i in idx if labels[i] != lab], [i for i in idx if labels[i] == lab])
+        for lab in sorted(set(labels))
+    ]
     known = []
     for trial in sorted(set(trials)):
         test = [i for i in idx if trials[i] == trial]
@@ -165,12 +167,17 @@ def leave_one_trial_out(report: LearnReport, n_components: int, by: str = "subje
             continue
         x = np.stack([segs[i].angles for i in train])
         pca = PCAMotionModel(n_components=min(n_components, len(train) - 1), cyclic=cyclic).fit(x)
-        clf = StyleClassifier(pca.training_alpha_, [labels[i] for i in train],
-                              np.sqrt(pca.eigenvalues_[: pca.n_components_]))  # fmt: skip
+        clf = StyleClassifier(
+            pca.training_alpha_, [labels[i] for i in train], np.sqrt(pca.eigenvalues_[: pca.n_components_])
+        )
         for i in test:
             pred = clf.predict(pca.project(segs[i].angles))
             correct += pred.label == labels[i]
             total += 1
             confusion[(labels[i], pred.label)] += 1
-    return {"accuracy": correct / total if total else float("nan"), "motions": total, "trials": len(trials),
-            "confusion": {f"{a}->{b}": n for (a, b), n in sorted(confusion.items())}}  # fmt: skip
+    return {
+        "accuracy": correct / total if total else float("nan"),
+        "motions": total,
+        "trials": len(trials),
+        "confusion": {f"{a}->{b}": n for (a, b), n in sorted(confusion.items())},
+    }

@@ -81,8 +81,12 @@ def _mirror_plan(skeleton) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For the joint-angle vector of a canonical skeleton: the source index and sign of each
     mirrored dof, and the joint each joint trades places with."""
     names = list(skeleton.names)
-    partner = np.array([names.index("r_" + n[2:]) if n.startswith("l_") else
-                        names.index("l_" + n[2:]) if n.startswith("r_") else i for i, n in enumerate(names)])  # fmt: skip
+    partner = np.array(
+        [
+            names.index("r_" + n[2:]) if n.startswith("l_") else names.index("l_" + n[2:]) if n.startswith("r_") else i
+            for i, n in enumerate(names)
+        ]
+    )
     source, sign = [], []
     for j in range(1, len(names)):
         axes, k = skeleton.joint_axes[j], partner[j]
@@ -112,5 +116,11 @@ def mirror_motion(motion: Motion) -> Motion:
         limits = np.where(sign[:, None] > 0, limits, -limits[:, ::-1])
     mirrored = skel.replace(offsets=offsets, limits=limits)
     root_sign = np.array([1.0 if a == "x" else -1.0 for a in skel.root_axes])
-    return Motion(mirrored, motion.root_position * flip, motion.root_rotation * root_sign,
-                  motion.angles[:, source] * sign, fps=motion.fps, source=motion.source)  # fmt: skip
+    return Motion(
+        mirrored,
+        motion.root_position * flip,
+        motion.root_rotation * root_sign,
+        motion.angles[:, source] * sign,
+        fps=motion.fps,
+        source=motion.source,
+    )

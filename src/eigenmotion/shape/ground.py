@@ -44,8 +44,7 @@ def level_camera(camera: Camera, height_m: float = GUESS_CAMERA_HEIGHT_M) -> Cam
     """The camera's intrinsics at ``height_m`` above the floor, level, looking along +z."""
     eye = np.array([0.0, height_m, 0.0])
     guess = Camera.look_at(eye, eye + [0.0, 0.0, 1.0], 1.0, camera.width, camera.height)
-    return Camera(camera.K, guess.R_cam_world, guess.t_cam_world, camera.width, camera.height, camera.dist,
-                  camera.name)  # fmt: skip
+    return Camera(camera.K, guess.R_cam_world, guess.t_cam_world, camera.width, camera.height, camera.dist, camera.name)
 
 
 def camera_from_ground(camera: Camera, up_cam: NDArray, camera_height: float) -> Camera:
@@ -100,6 +99,8 @@ def pose_problem(joints3d: NDArray, camera: Camera) -> str | None:
     up = float(np.median(_body_axes(joints3d)[:, 1]))
     if up < 0.5:
         tilt = np.degrees(np.arccos(np.clip(up, -1, 1)))
-        return (f"with this camera pose the person is not upright (body axis {tilt:.0f} deg from the world's +y); "
-                "the tracker's world is y up with the floor at y = 0: check R")  # fmt: skip
+        return (
+            f"with this camera pose the person is not upright (body axis {tilt:.0f} deg from the world's +y); "
+            "the tracker's world is y up with the floor at y = 0: check R"
+        )
     return None

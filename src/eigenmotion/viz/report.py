@@ -50,8 +50,12 @@ def style_scatter(model: MotionModel, path: Path, dims: tuple[int, int] = (0, 1)
     markers = "os^vD<>ph*"
     for k, lab in enumerate(sorted(set(labels))):
         sel = [i for i, x in enumerate(labels) if x == lab]
-        ax.scatter(a[sel, dims[0]], a[sel, dims[1]] if a.shape[1] > dims[1] else 0 * a[sel, 0],
-                   marker=markers[k % len(markers)], label=lab)  # fmt: skip
+        ax.scatter(
+            a[sel, dims[0]],
+            a[sel, dims[1]] if a.shape[1] > dims[1] else 0 * a[sel, 0],
+            marker=markers[k % len(markers)],
+            label=lab,
+        )
     ax.set_xlabel(f"alpha_{dims[0] + 1}")
     ax.set_ylabel(f"alpha_{dims[1] + 1}")
     ax.set_title(f"{model.activity}: training motions, one marker per subject")
@@ -128,8 +132,11 @@ def skeleton_strip(model: MotionModel, path: Path, seed: int = 0, far_sd: float 
     far = far_sample(model, seed, far_sd)
     fig, axes = plt.subplots(2, 1, figsize=(12, 4.5))
     mu = np.linspace(0, 1, poses, endpoint=not model.cyclic)
-    for ax, (title, alpha) in zip(axes, [("alpha = 0 (mean motion)", np.zeros(model.n_components)),
-                                         (f"far sample ({far_sd} sd)", far)], strict=True):  # fmt: skip
+    for ax, (title, alpha) in zip(
+        axes,
+        [("alpha = 0 (mean motion)", np.zeros(model.n_components)), (f"far sample ({far_sd} sd)", far)],
+        strict=True,
+    ):
         ang = model.pose(mu, alpha).pose
         pos = forward(model.skeleton, np.zeros((len(mu), 3)), np.zeros((len(mu), 3)), ang)
         for k in range(len(mu)):
@@ -184,8 +191,15 @@ def _draw_overlay(ax, camera, joints3d_t, keypoints_t, parents, image=None, flag
         ax.imshow(image, extent=(0, camera.width, camera.height, 0))
     if flagged:  # outside the model: a red veil over the frame, a label and a red frame border
         ax.add_patch(_plt().Rectangle((0, 0), camera.width, camera.height, color=OUTSIDE_COLOUR, alpha=0.18, lw=0))
-        ax.text(0.03 * camera.width, 0.06 * camera.height, "outside model", color=OUTSIDE_COLOUR, fontsize=8,
-                fontweight="bold", va="top")  # fmt: skip
+        ax.text(
+            0.03 * camera.width,
+            0.06 * camera.height,
+            "outside model",
+            color=OUTSIDE_COLOUR,
+            fontsize=8,
+            fontweight="bold",
+            va="top",
+        )
         for side in ax.spines.values():
             side.set_edgecolor(OUTSIDE_COLOUR)
             side.set_linewidth(3)
@@ -226,8 +240,7 @@ def _flag(flagged, t: int) -> bool:
     return flagged is not None and t < len(flagged) and bool(flagged[t])
 
 
-def overlay_strip(camera, joints3d, keypoints, parents, path: Path, frames: int = 8, images=None,
-                  flagged=None) -> Path:  # fmt: skip
+def overlay_strip(camera, joints3d, keypoints, parents, path: Path, frames: int = 8, images=None, flagged=None) -> Path:
     """Projected tracked skeleton (lines) over the observed 2D joints (dots), a strip of frames,
     drawn on the video frames when ``images`` are given (Fig. 12): image files or arrays, one
     per tracked frame, or a {frame: array} dict holding at least :func:`strip_frames`.
@@ -237,16 +250,30 @@ def overlay_strip(camera, joints3d, keypoints, parents, path: Path, frames: int 
     fig, axes = plt.subplots(1, frames, figsize=(2 * frames, 2.4))
     for ax, t in zip(np.atleast_1d(axes), strip_frames(len(joints3d), frames), strict=True):
         _draw_overlay(
-            ax, camera, joints3d[t], None if keypoints is None else keypoints[t], parents, _image_at(images, t),
+            ax,
+            camera,
+            joints3d[t],
+            None if keypoints is None else keypoints[t],
+            parents,
+            _image_at(images, t),
             _flag(flagged, t),
-        )  # fmt: skip
-        ax.set_title(f"frame {t}" + (" (outside model)" if _flag(flagged, t) else ""), fontsize=8,
-                     color=OUTSIDE_COLOUR if _flag(flagged, t) else "black")  # fmt: skip
+        )
+        ax.set_title(
+            f"frame {t}" + (" (outside model)" if _flag(flagged, t) else ""),
+            fontsize=8,
+            color=OUTSIDE_COLOUR if _flag(flagged, t) else "black",
+        )
     if flagged is not None and np.any(flagged):
         fig.tight_layout(rect=(0, 0.13, 1, 1))  # room for the band, which tight_layout cannot place
         band = fig.add_axes((0.02, 0.07, 0.96, 0.035))
-        band.imshow(np.asarray(flagged, float)[None], aspect="auto", cmap="Reds", vmin=0.0, vmax=1.6,
-                    extent=(0, len(flagged), 0, 1))  # fmt: skip
+        band.imshow(
+            np.asarray(flagged, float)[None],
+            aspect="auto",
+            cmap="Reds",
+            vmin=0.0,
+            vmax=1.6,
+            extent=(0, len(flagged), 0, 1),
+        )
         band.set_yticks([])
         band.tick_params(labelsize=6, pad=1)
         band.set_title(f"outside the model: {100 * float(np.mean(flagged)):.0f} % of the frames", fontsize=7, pad=1)
@@ -286,8 +313,9 @@ def overlay_frames(camera, joints3d, keypoints, parents, images, out: Path, prog
         if progress:
             progress(t, total)
         image = _image_at(images, t)
-        rgb = render_overlay(camera, joints3d[t], None if keypoints is None else keypoints[t], parents, image,
-                             _flag(flagged, t))  # fmt: skip
+        rgb = render_overlay(
+            camera, joints3d[t], None if keypoints is None else keypoints[t], parents, image, _flag(flagged, t)
+        )
         target = out / f"overlay_{t:05d}.png"
         plt.imsave(target, rgb)
         written.append(target)
@@ -296,8 +324,9 @@ def overlay_frames(camera, joints3d, keypoints, parents, images, out: Path, prog
     return written
 
 
-def overlay_video(camera, joints3d, keypoints, parents, video: Path, out: Path, fps: float,
-                  progress=None, flagged=None) -> tuple[Path, dict]:  # fmt: skip
+def overlay_video(
+    camera, joints3d, keypoints, parents, video: Path, out: Path, fps: float, progress=None, flagged=None
+) -> tuple[Path, dict]:
     """The overlay drawn on every frame of a video file, encoded as a video at ``out`` (frames
     ``flagged`` outside the model shaded); returns it and the decoded frames an overlay strip
     shows ({frame: array}). ``progress(done, total)`` is told after each frame (total: the
@@ -313,8 +342,9 @@ def overlay_video(camera, joints3d, keypoints, parents, video: Path, out: Path, 
                 break
             if t in keep:
                 kept[t] = image
-            yield render_overlay(camera, joints3d[t], None if keypoints is None else keypoints[t], parents, image,
-                                 _flag(flagged, t))  # fmt: skip
+            yield render_overlay(
+                camera, joints3d[t], None if keypoints is None else keypoints[t], parents, image, _flag(flagged, t)
+            )
             if progress:
                 progress(t + 1, len(joints3d))
 
@@ -322,6 +352,12 @@ def overlay_video(camera, joints3d, keypoints, parents, video: Path, out: Path, 
 
 
 __all__ = [
-    "CANONICAL_JOINTS", "frame_images", "model_report", "overlay_frames", "overlay_strip", "overlay_video",
-    "render_overlay", "strip_frames",
-]  # fmt: skip
+    "CANONICAL_JOINTS",
+    "frame_images",
+    "model_report",
+    "overlay_frames",
+    "overlay_strip",
+    "overlay_video",
+    "render_overlay",
+    "strip_frames",
+]
