@@ -322,7 +322,15 @@ def test_learning_from_motions_equals_learning_from_their_files(walk_model):
         learn_motions([data.trial("07_01").path, *motions], "walk")
 
 
-def test_models_learn_is_the_file_reading_learn():
+def test_models_do_not_read_files():
+    """Learning from files is a layer above the models (eigenmotion.pipelines)."""
+    import ast
+    from pathlib import Path
+
     from eigenmotion import models, pipelines
 
-    assert models.learn is pipelines.learn
+    assert not hasattr(models, "learn") and callable(pipelines.learn)
+    for path in Path(models.__file__).parent.glob("*.py"):
+        tree = ast.parse(path.read_text())
+        imported = [n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
+        assert not any(m == "io" or m.startswith(("io.", "pipelines")) for m in imported), path.name
