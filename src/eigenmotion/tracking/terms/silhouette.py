@@ -1,0 +1,196 @@
+"""Foreground silhouettes (section 5.2): lines of sight through the mask must meet the body, and
+the body must project inside the mask.
+
+Two residuals per frame, both over the body's ellipsoids (:class:`~eigenmotion.body.BodyVolume`):
+
+- ``O^fg`` (the paper's): for foreground pixels sampled from the mask, 0 when the pixel's line
+  of sight meets the body, otherwise its distance (metres) from the nearest ellipsoid
+  (:mod:`eigenmotion.body.sight`), capped at ``max_distance`` so that a blob of mask that is
+  not the person pulls no harder than that;
+- ``O^bg`` (not in the paper; what users of silhouette fitting expect): points fixed on every
+  ellipsoid's surface project into the image; one falling on background costs its distance
+  (pixels) to the nearest foreground pixel (a distance transform of the mask, bilinearly
+  interpolated). Every point of the body projects inside a silhouette of the whole body, so
+  the far side's points belong there as much as the near side's.
+
+A frame whose mask is empty or covers the whole image carries no silhouette (unobserved).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.ndimage import distance_transform_edt
+
+from ...body import BodyVolume
+from ...body.sight import line_distance_jacobian, line_distances
+from ...cameras import Camera
+from ...kinematics import PosedBody
+
+RIM_POINTS = 8  # surface points around each ellipsoid's long axis (at mid-length), plus its two ends
+
+
+def pixel_rays(camera: Camera, pixels: NDArray, iterations: int = 8) -> NDArray:
+    """Unit world directions (n, 3) of the lines of sight through ``pixels`` (n, 2) (from the
+    camera's centre); lens distortion is undone by Newton steps on the projection."""
+    pix = np.asarray(pixels, float).reshape(-1, 2)
+    k = camera.K
+    xy = np.column_stack([(pix[:, 0] - k[0, 2]) / k[0, 0], (pix[:, 1] - k[1, 2]) / k[1, 1]])
+    r_wc = camera.R_cam_world.T
+    if camera.distorted:
+        for _ in range(iterations):
+            pc = np.column_stack([xy, np.ones(len(xy))])
+            world = (pc - camera.t_cam_world) @ camera.R_cam_world
+            uv, duv, _ = camera.project_with_jacobian(world)
+            jxy = duv @ r_wc[:, :2]  # d pixel / d (x, y) on the z = 1 plane, (n, 2, 2)
+            xy = xy - np.linalg.solve(jxy, (uv - pix)[..., None])[..., 0]
+    d = np.column_stack([xy, np.ones(len(xy))]) @ r_wc.T
+    return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def _rim(volume: BodyVolume) -> NDArray:
+    """(K, RIM_POINTS + 2, 3) unit-sphere points of every ellipsoid: a ring about its long
+    (first) axis and the axis's two ends."""
+    a = 2 * np.pi * np.arange(RIM_POINTS) / RIM_POINTS
+    ring = np.column_stack([np.zeros(RIM_POINTS), np.cos(a), np.sin(a)])
+    ends = np.array([[1.0, 0, 0], [-1.0, 0, 0]])
+    return np.broadcast_to(np.concatenate([ring, ends]), (volume.n_parts, RIM_POINTS + 2, 3))
+
+
+@dataclass(frozen=True, eq=False)
+class SilhouetteTerm:
+    """Foreground masks seen by one camera.
+
+    Attributes
+    ----------
+    camera : Camera (its image size must be the masks')
+    masks : (T, H, W) bool, True on the person
+    volume : the body's ellipsoids
+    samples : foreground pixels sampled per frame for the lines of sight
+    weight : inverse variance of a line of sight's distance (1 / m^2)
+    weight_outside : inverse variance of a body point's distance outside the mask (1 / px^2;
+        0: the paper's one-directional term)
+    max_distance : cap of a line of sight's distance (m)
+    seed : the pixel samples' seed
+    """
+
+    camera: Camera
+    masks: NDArray
+    volume: BodyVolume
+    samples: int = 120
+    weight: float = 2.5e3
+    weight_outside: float = 0.05
+    max_distance: float = 0.3
+    seed: int = 0
+    _rays: NDArray = field(init=False, repr=False)  # (T, S, 3) unit directions of the samples
+    _ray_ok: NDArray = field(init=False, repr=False)  # (T, S)
+    _outside: NDArray = field(init=False, repr=False)  # (T, H, W) float32 px to the nearest foreground
+    _frame_ok: NDArray = field(init=False, repr=False)  # (T,)
+
+    def __post_init__(self) -> None:
+        masks = np.asarray(self.masks)
+        cam = self.camera
+        if masks.ndim != 3:
+            raise ValueError(f"masks must have shape (T, H, W), got {masks.shape}")
+        if masks.shape[1:] != (cam.height, cam.width):
+            raise ValueError(
+                f"masks are {masks.shape[2]} x {masks.shape[1]} px but the camera's image is {cam.width} x {cam.height}"
+            )
+        if masks.dtype != bool:
+            if not np.issubdtype(masks.dtype, np.number) or not np.all(np.isin(masks, (0, 1))):
+                raise ValueError("masks must be boolean (or 0 / 1)")
+            masks = masks.astype(bool)
+        n, h, w = masks.shape
+        rng = np.random.default_rng(self.seed)
+        rays = np.zeros((n, self.samples, 3))
+        ray_ok = np.zeros((n, self.samples), bool)
+        outside = np.zeros((n, h, w), np.float32)
+        area = masks.reshape(n, -1).sum(1)
+        frame_ok = (area > 0) & (area < h * w)
+        for t in np.flatnonzero(frame_ok):
+            vs, us = np.nonzero(masks[t])
+            pick = rng.choice(len(us), size=min(self.samples, len(us)), replace=False)
+            rays[t, : len(pick)] = pixel_rays(cam, np.column_stack([us[pick] + 0.5, vs[pick] + 0.5]))
+            ray_ok[t, : len(pick)] = True
+            outside[t] = distance_transform_edt(~masks[t])
+        arrays = {"masks": masks, "_rays": rays, "_ray_ok": ray_ok, "_outside": outside, "_frame_ok": frame_ok}
+        for name, value in arrays.items():
+            value.flags.writeable = False
+            object.__setattr__(self, name, value)
+
+    # ---------------------------------------------------------------- ObservationTerm
+    @property
+    def n_frames(self) -> int:
+        return len(self.masks)
+
+    @property
+    def n_rim(self) -> int:
+        return self.volume.n_parts * (RIM_POINTS + 2)
+
+    def residuals(self, frames: NDArray, body: PosedBody) -> tuple[NDArray, NDArray | None]:
+        placed = self.volume.place(body)
+        f = len(frames)
+        origins = np.broadcast_to(self.camera.center_world, (f, self.samples, 3))
+        rays = self._rays[frames]
+        dist = line_distances(placed, origins, rays)  # (f, S, K)
+        part = np.argmin(dist, axis=-1)
+        ok = self._ray_ok[frames]
+        sw = np.sqrt(self.weight)
+        want = body.jacobian is not None
+        if want:
+            d, jd = line_distance_jacobian(placed, origins, rays, part)
+        else:
+            d, jd = np.take_along_axis(dist, part[..., None], -1)[..., 0], None
+        capped = d > self.max_distance
+        r_los = np.where(ok, np.minimum(d, self.max_distance), 0.0) * sw
+        # body points outside the mask
+        unit = _rim(self.volume) * self.volume.radii[:, None, :]  # (K, R, 3) in each ellipsoid's axes
+        pts = placed.centres[:, :, None] + np.einsum("fkac,krc->fkra", placed.axes, unit)
+        uv, duv, _ = self.camera.project_with_jacobian(pts.reshape(f, -1, 3), jacobian=want)
+        val, grad = _bilinear(self._outside[frames], uv)
+        so = np.sqrt(self.weight_outside) * self._frame_ok[frames][:, None]
+        r_out = val * so
+        r = np.concatenate([r_los, r_out], axis=1)
+        if not want:
+            return r, None
+        assert jd is not None and placed.d_centres is not None and placed.d_axes is not None
+        j_los = np.where((ok & ~capped)[..., None], jd, 0.0) * sw
+        dx = placed.d_centres[:, :, None] + np.einsum("fkacp,krc->fkrap", placed.d_axes, unit)
+        dx = dx.reshape(f, -1, 3, dx.shape[-1])
+        j_out = np.einsum("fnc,fnca,fnap->fnp", grad, duv, dx) * so[..., None]
+        return r, np.concatenate([j_los, j_out], axis=1)
+
+    def observed(self, frames: NDArray) -> NDArray:
+        rim = np.repeat(self._frame_ok[frames][:, None], self.n_rim, axis=1)
+        return np.concatenate([self._ray_ok[frames], rim & (self.weight_outside > 0)], axis=1)
+
+    def subset(self, frames: NDArray) -> SilhouetteTerm:
+        return replace(self, masks=self.masks[frames])
+
+    # ---------------------------------------------------------------- capabilities
+    @property
+    def cameras(self) -> tuple[Camera, ...]:
+        return (self.camera,)
+
+
+def _bilinear(images: NDArray, uv: NDArray) -> tuple[NDArray, NDArray]:
+    """Values (F, n) and gradients (F, n, 2) (d / d u, d / d v) of images (F, H, W) at pixel
+    positions uv (F, n, 2) (pixel centres at integer + 0.5), clamped to the image."""
+    f, h, w = images.shape
+    x = np.clip(uv[..., 0] - 0.5, 0.0, w - 1.000001)
+    y = np.clip(uv[..., 1] - 0.5, 0.0, h - 1.000001)
+    inside_u = (uv[..., 0] - 0.5 > 0) & (uv[..., 0] - 0.5 < w - 1)
+    inside_v = (uv[..., 1] - 0.5 > 0) & (uv[..., 1] - 0.5 < h - 1)
+    x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
+    ax, ay = x - x0, y - y0
+    t = np.arange(f)[:, None]
+    i00, i01 = images[t, y0, x0], images[t, y0, x0 + 1]
+    i10, i11 = images[t, y0 + 1, x0], images[t, y0 + 1, x0 + 1]
+    top = i00 + ax * (i01 - i00)
+    bottom = i10 + ax * (i11 - i10)
+    val = top + ay * (bottom - top)
+    du = ((1 - ay) * (i01 - i00) + ay * (i11 - i10)) * inside_u
+    dv = (bottom - top) * inside_v
+    return val, np.stack([du, dv], axis=-1)
