@@ -140,5 +140,23 @@ def test_silhouettes_help_where_few_noisy_joints_leave_the_pose_open():
     for name, terms in (("joints", [joints]), ("joints+silhouette", [joints, sil])):
         res = tr.track(terms, n, 30.0, mu0=mu + 0.05, g0=g[0] + [0.05, 0, -0.05, 0.1, 0, 0])
         errs[name] = np.linalg.norm(res.joints3d - truth, axis=-1).mean()
-    # measured: joints alone 150 mm, with the silhouette 34 mm (the window; refined: 132, 25)
+    # measured: joints alone 150 mm, with the silhouette 34 mm (the window)
     assert errs["joints+silhouette"] < 0.5 * errs["joints"], errs
+
+
+def test_silhouettes_alone_start_and_track_a_walk():
+    """No joints at all: the start search begins where the mask says the person is."""
+    model = toy_model()
+    skel = model.skeleton
+    n = 20
+    mu, g, angles = _walk(model, n=n)
+    truth = pose_body(skel, g[:, :3], g[:, 3:], angles).positions
+    cam = _camera(size=(200, 150), focal=190.0)
+    vol = BodyVolume.from_skeleton(skel)
+    sil = SilhouetteTerm(cam, render_masks(cam, vol, skel, g, angles), vol)
+    guess = sil.locate(skel, 0)
+    assert guess is not None and np.linalg.norm(guess - g[0, :3]) < 0.3
+    res = Tracker(model, options=TrackerOptions(components=None)).track([sil], n, 30.0)
+    err = np.linalg.norm(res.joints3d - truth, axis=-1).mean()
+    # measured: 17.7 mm, no restarts (refined: 18.4)
+    assert err < 0.06, err

@@ -6,7 +6,15 @@ from .layout import WindowLayout, frame_state_jacobian
 from .lm import LMOptions, LMResult, levenberg_marquardt
 from .options import RefineOptions, TrackerOptions
 from .priors import LinearPrior, PriorWeights, cadence, window_prior
-from .protocol import CompiledWindow, JointObservations, ObservationTerm, ProjectionArrays, SeenByCameras
+from .protocol import (
+    CompiledWindow,
+    JointObservations,
+    KnownNoise,
+    Locates,
+    ObservationTerm,
+    ProjectionArrays,
+    SeenByCameras,
+)
 from .refine import BodyFit, fit_global, refine
 from .terms import Joint3DTerm, JointProjectionTerm
 from .trust import CALIBRATION, OutsideModel, TrustThresholds, outside_model
@@ -19,9 +27,11 @@ __all__ = [
     "Joint3DTerm",
     "JointObservations",
     "JointProjectionTerm",
+    "KnownNoise",
     "LMOptions",
     "LMResult",
     "LinearPrior",
+    "Locates",
     "ObservationTerm",
     "OutsideModel",
     "PriorWeights",

@@ -15,7 +15,7 @@ from scipy.ndimage import uniform_filter1d
 
 from ..cycles import CONTACT_POINTS, CycleDetectionError, swing_key_frames
 from ..skeleton import Skeleton
-from .protocol import JointObservations
+from .protocol import JointObservations, Locates
 
 ACTIVITY_BASELINE_S = 0.25  # seconds over which the legs' image displacement is measured
 
@@ -126,9 +126,9 @@ def phase_from_hands(
 
 def root_guess(skel: Skeleton, terms: Sequence, frame: int = 0) -> NDArray:
     """Root position at ``frame`` from the first term that can say (see
-    :meth:`~eigenmotion.tracking.protocol.JointObservations.locate`); the origin otherwise."""
+    :meth:`~eigenmotion.tracking.protocol.Locates.locate`); the origin otherwise."""
     for term in terms:
-        if isinstance(term, JointObservations):
+        if isinstance(term, Locates):
             guess = term.locate(skel, frame)
             if guess is not None:
                 return guess

@@ -10,12 +10,14 @@ one new class that implements the protocol.
 Capabilities (checked with ``isinstance``, all ``runtime_checkable``):
 
 - :class:`JointObservations`: the term observes model joints directly (2D pixels, 3D points),
-  so the cues read off observations (leg activity, foot speed, the hands' height, where the
-  subject stands) can use it;
+  so the cues read off observations (leg activity, foot speed, the hands' height) can use it;
+- :class:`Locates`: the term can guess where the subject stands (the start search begins there);
 - :class:`SeenByCameras`: the term's observations come through cameras, which the body must
   stay in front of;
 - :class:`CompiledWindow`: the term can hand the window its arrays for the compiled
-  joint-projection kernel (the hot path).
+  joint-projection kernel (the hot path);
+- :class:`KnownNoise`: the term's weights are its noise model, which the refinement must not
+  re-estimate from the residuals.
 """
 
 from __future__ import annotations
@@ -76,6 +78,11 @@ class JointObservations(Protocol):
         an image's upward direction for pixels)."""
         ...
 
+
+@runtime_checkable
+class Locates(Protocol):
+    """A term that can guess where the subject is."""
+
     def locate(self, skeleton: Skeleton, frame: int) -> NDArray | None:
         """A guess of the root's world position (3,) at ``frame``, or None."""
         ...
@@ -87,6 +94,16 @@ class SeenByCameras(Protocol):
 
     @property
     def cameras(self) -> tuple[Camera, ...]: ...
+
+
+@runtime_checkable
+class KnownNoise(Protocol):
+    """A term whose weights the refinement keeps: its residuals are not observation errors of
+    one spread (e.g. distances that are 0 wherever the body explains the observation, whose
+    RMS says nothing about the noise)."""
+
+    @property
+    def known_noise(self) -> bool: ...
 
 
 @dataclass(frozen=True)

@@ -54,7 +54,7 @@ from .layout import frame_state_jacobian
 from .lm import LMOptions, levenberg_marquardt
 from .options import RefineOptions
 from .priors import LinearPrior
-from .protocol import ObservationTerm
+from .protocol import KnownNoise, ObservationTerm
 from .window import Tracker, TrackResult
 
 
@@ -93,6 +93,9 @@ def noise_scales(terms: Sequence[ObservationTerm], frames: NDArray, body, floor:
     ``observed`` mask) are left out of the RMS."""
     scales = []
     for term in terms:
+        if isinstance(term, KnownNoise) and term.known_noise:
+            scales.append(1.0)
+            continue
         r, _ = term.residuals(frames, body)
         r = r[term.observed(frames) & np.isfinite(r)]
         rms = float(np.sqrt(np.mean(r**2))) if r.size else 1.0

@@ -28,6 +28,8 @@ from ...body import BodyVolume
 from ...body.sight import line_distance_jacobian, line_distances
 from ...cameras import Camera
 from ...kinematics import PosedBody
+from ...shape import stature
+from ...skeleton import Skeleton
 
 RIM_POINTS = 8  # surface points around each ellipsoid's long axis (at mid-length), plus its two ends
 
@@ -173,6 +175,25 @@ class SilhouetteTerm:
     @property
     def cameras(self) -> tuple[Camera, ...]:
         return (self.camera,)
+
+    @property
+    def known_noise(self) -> bool:
+        """The residuals are 0 wherever the body explains the mask: their RMS is no noise level."""
+        return True
+
+    def locate(self, skeleton: Skeleton, frame: int) -> NDArray | None:
+        """The root at the middle of the mask's vertical extent (a standing person's pelvis is
+        near half its height), at the depth where the body's stature spans that extent."""
+        if not self._frame_ok[frame]:
+            return None
+        vs, us = np.nonzero(self.masks[frame])
+        extent = float(vs.max() - vs.min() + 1)
+        cam = self.camera
+        depth = cam.K[1, 1] * stature(skeleton) / extent
+        centre = np.array([np.median(us) + 0.5, 0.5 * (vs.min() + vs.max() + 1)])
+        ray = pixel_rays(cam, centre[None])[0]
+        along = depth / float(ray @ cam.R_cam_world[2])  # the ray's length to that depth
+        return cam.center_world + along * ray
 
 
 def _bilinear(images: NDArray, uv: NDArray) -> tuple[NDArray, NDArray]:
