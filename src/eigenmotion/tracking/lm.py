@@ -22,7 +22,14 @@ MESSAGES = {
 
 @dataclass(frozen=True)
 class LMOptions:
-    """Iteration limit, initial damping and convergence tolerance on the relative cost decrease."""
+    """Levenberg-Marquardt settings.
+
+    Attributes
+    ----------
+    max_iterations : accepted steps at most
+    initial_damping : lambda of the first step (relative to J^T J's diagonal)
+    tolerance : stop when the relative cost decrease of a step falls below this
+    """
 
     max_iterations: int = 10
     initial_damping: float = 1e-3

@@ -60,16 +60,25 @@ from .window import Tracker, TrackResult
 
 @dataclass(frozen=True)
 class BodyFit:
-    """Estimate the body's proportions in the refinement: ``prior`` over proportions, the
-    person's ``height`` (m; None: unknown, the result is up to scale and the stature is held at
-    the prior's mean), ``sd_height`` how tightly the estimated stature keeps to it (m). People are nearly
-    symmetric: ``sd_symmetry`` (m) is the spread of a left offset about its right partner's
-    mirror image, ``sd_midline`` of the sideways offsets of the spine, neck and head (real
-    bodies: 2-7 mm and about 10 mm in the bundled subjects). A side view sees little of the
-    body's width; the two keep the far side's bones as long as the near side's. The body's
-    priors weigh as much against a second of observations at any frame rate: at ``fps`` they
-    are counted ``fps / prior_rate`` times (observations of consecutive frames are not
-    independent evidence about the body; None: counted once)."""
+    """Estimate the body's proportions in the refinement.
+
+    People are nearly symmetric (left offsets within 2-7 mm of their right partner's mirror
+    image and the spine's sideways offsets within about 10 mm in the bundled subjects); a side
+    view sees little of the body's width, and the two priors keep the far side's bones as long
+    as the near side's. Observations of consecutive frames are not independent evidence about
+    the body, so the body's priors weigh as much against a second of observations at any
+    frame rate.
+
+    Attributes
+    ----------
+    prior : the prior over proportions (offsets / stature)
+    height : the person's standing height, m (None: unknown, the result is up to scale and
+        the stature is held at the prior's mean)
+    sd_height : how tightly the estimated stature keeps to ``height``, m
+    sd_symmetry : spread of a left offset about its right partner's mirror image, m (None: off)
+    sd_midline : spread of the spine's, neck's and head's sideways offsets, m (None: off)
+    prior_rate : at ``fps`` the body's priors count ``fps / prior_rate`` times (Hz; None: once)
+    """
 
     prior: BodyPrior
     height: float | None = None
