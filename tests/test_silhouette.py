@@ -160,3 +160,23 @@ def test_silhouettes_alone_start_and_track_a_walk():
     err = np.linalg.norm(res.joints3d - truth, axis=-1).mean()
     # measured: 17.7 mm, no restarts (refined: 18.4)
     assert err < 0.06, err
+
+
+def test_the_compiled_silhouette_equals_its_reference():
+    model = toy_model()
+    skel = model.skeleton
+    _, g, angles = _walk(model, n=3)
+    cam = _camera()
+    vol = BodyVolume.from_skeleton(skel)
+    term = SilhouetteTerm(cam, render_masks(cam, vol, skel, g, angles), vol, samples=80)
+    g2 = g + [0.03, -0.02, 0.05, 0.08, 0.02, -0.03]
+    for with_jacobian in (True, False):
+        body = pose_body(skel, g2[:, :3], g2[:, 3:], angles + 0.05, with_jacobian=with_jacobian, with_offsets=True)
+        r1, j1 = term.residuals(np.arange(3), body)
+        r2, j2 = term.residuals_reference(np.arange(3), body)
+        np.testing.assert_allclose(r1, r2, atol=1e-9)
+        assert (r1 > 0).sum() > 20
+        if with_jacobian:
+            np.testing.assert_allclose(j1, j2, atol=1e-7)
+        else:
+            assert j1 is None and j2 is None

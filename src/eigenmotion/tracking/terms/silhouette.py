@@ -30,6 +30,7 @@ from ...cameras import Camera
 from ...kinematics import PosedBody
 from ...shape import stature
 from ...skeleton import Skeleton
+from .silhouette_kernel import silhouette_kernel
 
 RIM_POINTS = 8  # surface points around each ellipsoid's long axis (at mid-length), plus its two ends
 
@@ -90,6 +91,7 @@ class SilhouetteTerm:
     _ray_ok: NDArray = field(init=False, repr=False)  # (T, S)
     _outside: NDArray = field(init=False, repr=False)  # (T, H, W) float32 px to the nearest foreground
     _frame_ok: NDArray = field(init=False, repr=False)  # (T,)
+    _rim_points: NDArray = field(init=False, repr=False)  # (K, R, 3) surface points in each ellipsoid's axes
 
     def __post_init__(self) -> None:
         masks = np.asarray(self.masks)
@@ -117,7 +119,15 @@ class SilhouetteTerm:
             rays[t, : len(pick)] = pixel_rays(cam, np.column_stack([us[pick] + 0.5, vs[pick] + 0.5]))
             ray_ok[t, : len(pick)] = True
             outside[t] = distance_transform_edt(~masks[t])
-        arrays = {"masks": masks, "_rays": rays, "_ray_ok": ray_ok, "_outside": outside, "_frame_ok": frame_ok}
+        rim = np.ascontiguousarray(_rim(self.volume) * self.volume.radii[:, None, :])
+        arrays = {
+            "masks": masks,
+            "_rays": rays,
+            "_ray_ok": ray_ok,
+            "_outside": outside,
+            "_frame_ok": frame_ok,
+            "_rim_points": rim,
+        }
         for name, value in arrays.items():
             value.flags.writeable = False
             object.__setattr__(self, name, value)
@@ -132,6 +142,41 @@ class SilhouetteTerm:
         return self.volume.n_parts * (RIM_POINTS + 2)
 
     def residuals(self, frames: NDArray, body: PosedBody) -> tuple[NDArray, NDArray | None]:
+        if self.camera.distorted:
+            return self.residuals_reference(frames, body)
+        placed = self.volume.place(body)
+        f = len(frames)
+        want = body.jacobian is not None
+        r = np.empty((f, self.samples + self.n_rim))
+        jac = np.empty((f, r.shape[1], body.n_parameters)) if want else np.empty((1, 1, 1))
+        zeros5, zeros4 = np.zeros((1, 1, 1, 1, 1)), np.zeros((1, 1, 1, 1))
+        cam = self.camera
+        silhouette_kernel(
+            placed.centres,
+            placed.axes,
+            self.volume.radii,
+            placed.d_centres if want else zeros4,
+            placed.d_axes if want else zeros5,
+            cam.center_world,
+            np.ascontiguousarray(self._rays[frames]),
+            np.ascontiguousarray(self._ray_ok[frames]),
+            self._rim_points,
+            cam.K,
+            cam.R_cam_world,
+            cam.t_cam_world,
+            np.ascontiguousarray(self._outside[frames]),
+            np.ascontiguousarray(self._frame_ok[frames]),
+            float(np.sqrt(self.weight)),
+            float(np.sqrt(self.weight_outside)),
+            float(self.max_distance),
+            want,
+            r,
+            jac,
+        )
+        return r, (jac if want else None)
+
+    def residuals_reference(self, frames: NDArray, body: PosedBody) -> tuple[NDArray, NDArray | None]:
+        """The residuals by array operations (any camera; the compiled path's reference)."""
         placed = self.volume.place(body)
         f = len(frames)
         origins = np.broadcast_to(self.camera.center_world, (f, self.samples, 3))
@@ -148,7 +193,7 @@ class SilhouetteTerm:
         capped = d > self.max_distance
         r_los = np.where(ok, np.minimum(d, self.max_distance), 0.0) * sw
         # body points outside the mask
-        unit = _rim(self.volume) * self.volume.radii[:, None, :]  # (K, R, 3) in each ellipsoid's axes
+        unit = self._rim_points  # (K, R, 3) in each ellipsoid's axes
         pts = placed.centres[:, :, None] + np.einsum("fkac,krc->fkra", placed.axes, unit)
         uv, duv, _ = self.camera.project_with_jacobian(pts.reshape(f, -1, 3), jacobian=want)
         val, grad = _bilinear(self._outside[frames], uv)
