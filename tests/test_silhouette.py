@@ -149,7 +149,7 @@ def test_silhouettes_alone_start_and_track_a_walk():
     model = toy_model()
     skel = model.skeleton
     n = 20
-    mu, g, angles = _walk(model, n=n)
+    _, g, angles = _walk(model, n=n)
     truth = pose_body(skel, g[:, :3], g[:, 3:], angles).positions
     cam = _camera(size=(200, 150), focal=190.0)
     vol = BodyVolume.from_skeleton(skel)
