@@ -13,6 +13,7 @@ from eigenmotion.tracking import (
     Tracker,
     TrackerOptions,
     WindowLayout,
+    WindowPrior,
     window_prior,
 )
 from tests.test_tracking import toy_model
@@ -74,3 +75,18 @@ def test_tracking_more_frames_than_observed_is_a_clear_error():
         Tracker(model).track([term], 8, FPS)
     with pytest.raises(ValueError, match="at least one observation term"):
         Tracker(model).track([], 8, FPS)
+
+
+@pytest.mark.parametrize("h, with_alpha_hat", [(0, False), (1, True), (2, True), (2, False)])
+def test_a_shared_window_structure_gives_the_window_prior(h, with_alpha_hat):
+    model = toy_model()
+    w = PriorWeights.of(model, TrackerOptions(components=None), FPS)
+    lay = WindowLayout(model.n_components, 3)
+    rng = np.random.default_rng(h)
+    hist_mu, hist_g = rng.normal(size=h), rng.normal(size=(h, 6))
+    alpha_hat = rng.normal(size=model.n_components) if with_alpha_hat else None
+    activity = rng.random(3)
+    a, b = WindowPrior.build(w, lay, h, with_alpha_hat).rows(hist_mu, hist_g, alpha_hat, activity)
+    a_ref, b_ref = window_prior(w, lay, hist_mu, hist_g, alpha_hat, activity)
+    np.testing.assert_array_equal(a, a_ref)
+    np.testing.assert_allclose(b, b_ref, rtol=1e-12, atol=1e-9)

@@ -5,7 +5,7 @@ from .energy import WindowEnergy
 from .layout import WindowLayout, frame_state_jacobian
 from .lm import LMOptions, LMResult, levenberg_marquardt
 from .options import RefineOptions, TrackerOptions
-from .priors import LinearPrior, PriorWeights, cadence, window_prior
+from .priors import LinearPrior, PriorWeights, WindowPrior, cadence, window_prior
 from .protocol import (
     CompiledWindow,
     JointObservations,
@@ -44,6 +44,7 @@ __all__ = [
     "TrustThresholds",
     "WindowEnergy",
     "WindowLayout",
+    "WindowPrior",
     "cadence",
     "fit_global",
     "frame_state_jacobian",

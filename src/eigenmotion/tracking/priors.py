@@ -6,7 +6,8 @@ the PPCA prior on the style and its random walk in time. :class:`PriorWeights` h
 square-root weights at one frame rate (from the model, the options and the fps);
 :class:`LinearPrior` collects rows as sparse entries, densely for a window or as a CSR matrix
 for a sequence; :func:`window_prior` assembles the window's (eq. 7's layout, with the two
-committed frames before it held fixed).
+committed frames before it held fixed), and :class:`WindowPrior` keeps its structure, which
+every window of a track shares, so that each window only forms its right-hand side.
 """
 
 from __future__ import annotations
@@ -198,3 +199,44 @@ def window_prior(
     if alpha_hat is not None:
         prior.diagonal(np.arange(m), weights.alpha_rate, alpha_hat)
     return prior.dense()
+
+
+@dataclass(frozen=True, eq=False)
+class WindowPrior:
+    """The window's prior rows for one structure — window length f, h committed frames, with or
+    without the previous window's style: ``a`` is fixed and the right-hand side is linear in
+    the values the rows lean on, b = ``b_of`` @ [history_mu (h), history_g (6h), activity (f),
+    alpha_hat (m, when used)]."""
+
+    a: NDArray
+    b_of: NDArray
+    h: int
+    with_alpha_hat: bool
+
+    @classmethod
+    def build(cls, weights: PriorWeights, layout: WindowLayout, h: int, with_alpha_hat: bool) -> WindowPrior:
+        f, m = layout.f, layout.m
+        n_extra = 7 * h + f + (m if with_alpha_hat else 0)
+
+        def assemble(x: NDArray) -> tuple[NDArray, NDArray]:
+            alpha_hat = x[7 * h + f :] if with_alpha_hat else None
+            return window_prior(weights, layout, x[:h], x[h : 7 * h].reshape(h, 6), alpha_hat, x[7 * h : 7 * h + f])
+
+        a, b0 = assemble(np.zeros(n_extra))
+        b_of = np.column_stack([assemble(np.eye(n_extra)[i])[1] - b0 for i in range(n_extra)]) if n_extra else None
+        a.flags.writeable = False
+        return cls(a, np.zeros((len(a), 0)) if b_of is None else b_of, h, with_alpha_hat)
+
+    def rows(
+        self, history_mu: NDArray, history_g: NDArray, alpha_hat: NDArray | None, activity: NDArray
+    ) -> tuple[NDArray, NDArray]:
+        """(A, b) for these values (A shared, read-only)."""
+        parts = [
+            np.asarray(history_mu, float).reshape(-1),
+            np.asarray(history_g, float).reshape(-1),
+            np.asarray(activity, float).reshape(-1),
+        ]
+        if self.with_alpha_hat:
+            assert alpha_hat is not None
+            parts.append(np.asarray(alpha_hat, float))
+        return self.a, self.b_of @ np.concatenate(parts)

@@ -27,7 +27,7 @@ from .energy import WindowEnergy
 from .layout import WindowLayout
 from .lm import LMOptions, LMResult, levenberg_marquardt
 from .options import TrackerOptions
-from .priors import PriorWeights, cadence, window_prior
+from .priors import PriorWeights, WindowPrior, cadence
 from .protocol import ObservationTerm, SeenByCameras
 
 
@@ -136,6 +136,8 @@ class Tracker:
             raise ValueError("skeleton and model have different joint-angle counts")
         self.opt = options
         self.m = model.n_components
+        self._weights: dict[float, PriorWeights] = {}  # per frame rate
+        self._window_priors: dict[tuple, WindowPrior] = {}  # per (fps, f, history, previous style)
 
     def with_skeleton(self, skeleton: Skeleton) -> Tracker:
         """The same tracker (model, options) for a body with other rest offsets."""
@@ -155,7 +157,9 @@ class Tracker:
 
     def weights(self, fps: float) -> PriorWeights:
         """The square-root weights of eq. 10's priors at ``fps``."""
-        return PriorWeights.of(self.model, self.opt, fps, self.m)
+        if fps not in self._weights:
+            self._weights[fps] = PriorWeights.of(self.model, self.opt, fps, self.m)
+        return self._weights[fps]
 
     def cadence(self, fps: float) -> tuple[float, float]:
         """Mean phase advance per frame of the training cycles and its spread (>= 20 %)."""
@@ -176,9 +180,15 @@ class Tracker:
         ``history_mu`` (h,) / ``history_g`` (h, 6) (h <= 2; none by default) and the previous
         window's style ``alpha_hat``; ``activity`` (f,) scales the cadence prior."""
         layout = WindowLayout(self.m, len(frames))
-        hist_mu = np.zeros(0) if history_mu is None else history_mu
-        hist_g = np.zeros((0, 6)) if history_g is None else history_g
-        prior = window_prior(self.weights(fps), layout, hist_mu, hist_g, alpha_hat, activity)
+        hist_mu = np.zeros(0) if history_mu is None else np.asarray(history_mu, float)
+        hist_g = np.zeros((0, 6)) if history_g is None else np.asarray(history_g, float)
+        key = (float(fps), layout.f, len(hist_mu), alpha_hat is not None)
+        structure = self._window_priors.get(key)
+        if structure is None:  # every window of a track shares one of a few structures
+            structure = WindowPrior.build(self.weights(fps), layout, len(hist_mu), alpha_hat is not None)
+            self._window_priors[key] = structure
+        act = np.ones(layout.f) if activity is None else activity
+        prior = structure.rows(hist_mu, hist_g, alpha_hat, act)
         return WindowEnergy(self.model, self.skel, terms, frames, prior, self.opt.obs_weight_ratio, compiled)
 
     # ------------------------------------------------------------ public API
