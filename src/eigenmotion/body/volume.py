@@ -1,8 +1,10 @@
 """The body's volume: ellipsoids attached to the canonical skeleton's bones.
 
-Each primitive is rigid in one joint's frame (the frame that carries its bone): its centre and
-axes are fixed there, so that on a :class:`~eigenmotion.kinematics.PosedBody` it is placed, and
-differentiated with respect to the pose (and the body's offsets), through the posed body alone.
+Each primitive turns with one joint's frame (the frame that carries its bone) and sits between
+that joint and the bone's far end (its centre a blend of the two joints' positions, plus an
+offset fixed in the frame), so that on a :class:`~eigenmotion.kinematics.PosedBody` it is
+placed, and differentiated with respect to the pose and the body's offsets (a longer bone
+moves its ellipsoid's centre), through the posed body alone.
 Sizes come from the bone lengths (the long semi-axis spans the bone, overlapping the joints a
 little) and from per-part girths, fractions of the body's stature, times an overall ``girth``
 a user can set.
@@ -59,20 +61,24 @@ class BodyVolume:
     ----------
     names : (K,) part names
     joints : (K,) int, the joint whose frame carries each ellipsoid
-    centres : (K, 3) centre in that frame, relative to the joint, metres
+    far : (K,) int, the joint at the bone's far end (the frame's joint itself for a part on no bone)
+    blend : (K,) where the centre sits between the two: (1 - blend) p_joint + blend p_far ...
+    centres : (K, 3) ... plus this offset in the joint's frame, metres
     axes : (K, 3, 3) the ellipsoid's axes in that frame (columns; a rotation)
     radii : (K, 3) semi-axes along those columns, metres
     """
 
     names: tuple[str, ...]
     joints: NDArray
+    far: NDArray
+    blend: NDArray
     centres: NDArray
     axes: NDArray
     radii: NDArray
 
     def __post_init__(self) -> None:
         k = len(self.names)
-        shapes = {"joints": (k,), "centres": (k, 3), "axes": (k, 3, 3), "radii": (k, 3)}
+        shapes = {"joints": (k,), "far": (k,), "blend": (k,), "centres": (k, 3), "axes": (k, 3, 3), "radii": (k, 3)}
         for name, shape in shapes.items():
             if np.shape(getattr(self, name)) != shape:
                 raise ValueError(f"BodyVolume.{name} must have shape {shape}, got {np.shape(getattr(self, name))}")
@@ -88,7 +94,7 @@ class BodyVolume:
             raise ValueError(f"girth must be positive, got {girth}")
         if stature is None:
             stature = body_stature(skel)
-        names, joints, centres, axes, radii = [], [], [], [], []
+        names, joints, fars, blend, centres, axes, radii = [], [], [], [], [], [], []
         for part, (frame, far, (rx, rz)) in PARTS.items():
             if frame not in skel.names or far not in skel.names:
                 continue
@@ -98,7 +104,9 @@ class BodyVolume:
                 continue
             names.append(part)
             joints.append(skel.index(frame))
-            centres.append(0.5 * bone)
+            fars.append(skel.index(far))
+            blend.append(0.5)
+            centres.append(np.zeros(3))
             axes.append(_frame_from_axis(bone))
             radii.append([0.5 * length * OVERLAP, girth * rx * stature, girth * rz * stature])
         if "head" in skel.names:
@@ -106,10 +114,20 @@ class BodyVolume:
             r = girth * HEAD_RADIUS * stature
             names.append("head")
             joints.append(head)
+            fars.append(head)
+            blend.append(0.0)
             centres.append(np.array([0.0, 0.6 * r, 0.0]))
             axes.append(np.eye(3))
             radii.append([0.85 * r, 1.1 * r, r])
-        return cls(tuple(names), np.array(joints, np.int64), np.array(centres), np.array(axes), np.array(radii))
+        return cls(
+            tuple(names),
+            np.array(joints, np.int64),
+            np.array(fars, np.int64),
+            np.array(blend),
+            np.array(centres),
+            np.array(axes),
+            np.array(radii),
+        )
 
     @property
     def n_parts(self) -> int:
@@ -119,13 +137,16 @@ class BodyVolume:
         """The ellipsoids on a posed body: world centres and axes, with their derivatives
         when ``body`` has them."""
         g = body.frames[:, self.joints]  # (F, K, 3, 3)
-        centres = body.positions[:, self.joints] + np.einsum("fkab,kb->fka", g, self.centres)
+        lam = self.blend[:, None]
+        arm = np.einsum("fkab,kb->fka", g, self.centres)
+        centres = (1 - lam) * body.positions[:, self.joints] + lam * body.positions[:, self.far] + arm
         axes = np.einsum("fkab,kbc->fkac", g, self.axes)
         d_centres = d_axes = None
         if body.jacobian is not None:
             w = body.rotation_jacobian[:, self.joints]  # (F, K, 3, P)
-            arm = centres - body.positions[:, self.joints]
-            d_centres = body.jacobian[:, self.joints] + _cross_columns(w, arm)
+            lam4 = lam[:, :, None]
+            d_centres = (1 - lam4) * body.jacobian[:, self.joints] + lam4 * body.jacobian[:, self.far]
+            d_centres = d_centres + _cross_columns(w, arm)
             d_axes = np.stack([_cross_columns(w, axes[..., c]) for c in range(3)], axis=-2)  # (F, K, 3, 3, P)
         return PlacedVolume(self, centres, axes, d_centres, d_axes)
 
