@@ -200,3 +200,25 @@ class PlacedVolume:
         part = np.argmin(s, axis=-1)
         depth = np.take_along_axis(s, part[..., None], -1)[..., 0]
         return depth, np.where(np.isfinite(depth), part, -1)
+
+    def sphere_coordinates(self, points: NDArray, parts: NDArray) -> NDArray:
+        """Unit-sphere coordinates y = D^-1 Q^T (x - c) (F, n, 3) of world ``points`` (F, n, 3) in
+        the ellipsoids ``parts`` (F, n): a point on the surface has |y| = 1, and keeps its y as
+        the body moves."""
+        c = np.take_along_axis(self.centres, parts[..., None], 1)
+        q = np.take_along_axis(self.axes, parts[..., None, None], 1)
+        return np.einsum("fnac,fna->fnc", q, points - c) / self.volume.radii[parts]
+
+    def points_at(self, parts: NDArray, sphere: NDArray) -> tuple[NDArray, NDArray | None]:
+        """World positions (F, n, 3) of unit-sphere coordinates ``sphere`` (F, n, 3) on the
+        ellipsoids ``parts`` (F, n), and their Jacobian (F, n, 3, P) (None without derivatives):
+        x = c + Q D y."""
+        local = sphere * self.volume.radii[parts]
+        c = np.take_along_axis(self.centres, parts[..., None], 1)
+        q = np.take_along_axis(self.axes, parts[..., None, None], 1)
+        x = c + np.einsum("fnac,fnc->fna", q, local)
+        if self.d_centres is None or self.d_axes is None:
+            return x, None
+        dc = np.take_along_axis(self.d_centres, parts[..., None, None], 1)
+        dq = np.take_along_axis(self.d_axes, parts[..., None, None, None], 1)
+        return x, dc + np.einsum("fnacp,fnc->fnap", dq, local)

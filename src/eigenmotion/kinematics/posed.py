@@ -58,6 +58,21 @@ class PosedBody:
         """6 + D: the pose parameters among the P columns (the offsets follow)."""
         return 6 + self.skeleton.n_dofs
 
+    def select(self, index: NDArray | slice) -> PosedBody:
+        """The same body in some of its frames (``index`` into the F frames)."""
+
+        def pick(a: NDArray | None) -> NDArray | None:
+            return None if a is None else a[index]
+
+        return PosedBody(
+            self.skeleton,
+            self.positions[index],
+            self.frames[index],
+            pick(self.jacobian),
+            pick(self.dof_axes),
+            self.n_offsets,
+        )
+
     @cached_property
     def rotation_jacobian(self) -> NDArray:
         """(F, J, 3, P): per parameter, the angular velocity (world) of each joint frame —

@@ -14,6 +14,7 @@ from .protocol import (
     ObservationTerm,
     ProjectionArrays,
     SeenByCameras,
+    UsesEstimate,
 )
 from .refine import BodyFit, fit_global, refine
 from .terms import Joint3DTerm, JointProjectionTerm
@@ -42,6 +43,7 @@ __all__ = [
     "Tracker",
     "TrackerOptions",
     "TrustThresholds",
+    "UsesEstimate",
     "WindowEnergy",
     "WindowLayout",
     "WindowPrior",

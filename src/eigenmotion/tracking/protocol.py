@@ -17,7 +17,11 @@ Capabilities (checked with ``isinstance``, all ``runtime_checkable``):
 - :class:`CompiledWindow`: the term can hand the window its arrays for the compiled
   joint-projection kernel (the hot path);
 - :class:`KnownNoise`: the term's weights are its noise model, which the refinement must not
-  re-estimate from the residuals.
+  re-estimate from the residuals;
+- :class:`UsesEstimate`: the term's data depend on the current estimate of the frames before
+  (optical flow: points of the body at t - 1 matched into frame t); the window and the
+  refinement hand it that estimate and use the term it returns, whose residuals are again
+  per frame.
 """
 
 from __future__ import annotations
@@ -104,6 +108,17 @@ class KnownNoise(Protocol):
 
     @property
     def known_noise(self) -> bool: ...
+
+
+@runtime_checkable
+class UsesEstimate(Protocol):
+    """A term whose residuals at frame j use the estimate at frame j - 1 (held fixed)."""
+
+    def at_estimate(self, frames: NDArray, previous: PosedBody) -> ObservationTerm:
+        """The term for ``frames`` (F,) given ``previous``, the body posed at ``frames - 1``
+        (F frames; ignored where a frame is 0). The returned term is asked about those
+        frames only, numbered as here."""
+        ...
 
 
 @dataclass(frozen=True)

@@ -54,7 +54,7 @@ from .layout import frame_state_jacobian
 from .lm import LMOptions, levenberg_marquardt
 from .options import RefineOptions
 from .priors import LinearPrior
-from .protocol import KnownNoise, ObservationTerm
+from .protocol import KnownNoise, ObservationTerm, UsesEstimate
 from .window import Tracker, TrackResult
 
 
@@ -395,23 +395,35 @@ def refine(
     rounds = max(1, o.noise_rounds) if o.estimate_noise else 1
     for k in range(rounds):
         tracker = tracker.with_skeleton(current.skeleton)
+        round_terms = with_estimates(terms, current)
         # the noise level is re-estimated from each round's fit: the window's residuals hold
         # its misfit too, so the first estimate is an upper bound
-        scales = whole_sequence_scales(tracker, terms, current, o)
-        gate = contact_gate(tracker, terms, current, o)
+        scales = whole_sequence_scales(tracker, round_terms, current, o)
+        gate = contact_gate(tracker, round_terms, current, o)
         # continuation: a first round without the residual's smoothness prior lets phase and
         # residual settle where the observations put them (e.g. a late first step after the
         # window's restart); the later rounds ask for the smoothness
         loose = o.loose_first_round and k == 0 and rounds > 1
         ok = replace(o, sigma_residual_accel=None) if loose else o
         report = (lambda done, _, k=k: progress(k * n + done, rounds * n)) if progress else None
-        solved = _solve_chunks(tracker, terms, current, ok, scales, activity, gate, body, report)
+        solved = _solve_chunks(tracker, round_terms, current, ok, scales, activity, gate, body, report)
         if solved is None:
             if progress:
                 progress(rounds * n, rounds * n)
             return start if current is start else current
         current = solved
     return current
+
+
+def with_estimates(terms: Sequence[ObservationTerm], result: TrackResult) -> list[ObservationTerm]:
+    """The terms with data made from ``result`` where they use the estimate of the frame before
+    (:class:`UsesEstimate`); the others as they are."""
+    if not any(isinstance(term, UsesEstimate) for term in terms):
+        return list(terms)
+    n = len(result.mu)
+    before = np.maximum(np.arange(n) - 1, 0)
+    previous = pose_body(result.skeleton, result.g[before, :3], result.g[before, 3:], result.angles[before])
+    return [term.at_estimate(np.arange(n), previous) if isinstance(term, UsesEstimate) else term for term in terms]
 
 
 def _solve_chunks(

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from ..kinematics import forward
+from ..kinematics import PosedBody, forward, pose_body
 from ..models import MotionModel
 from ..motion import Motion
 from ..skeleton import Skeleton
@@ -28,7 +28,7 @@ from .layout import WindowLayout
 from .lm import LMOptions, LMResult, levenberg_marquardt
 from .options import TrackerOptions
 from .priors import PriorWeights, WindowPrior, cadence
-from .protocol import ObservationTerm, SeenByCameras
+from .protocol import ObservationTerm, SeenByCameras, UsesEstimate
 
 
 def joint_positions(skel: Skeleton, g: NDArray, angles: NDArray, chunk: int = 4096) -> NDArray:
@@ -110,11 +110,35 @@ class _Run:
     recent: list[float] = field(default_factory=list)  # recent per-frame costs
     last_search: int = -(10**9)  # frame of the last fresh search
     history_from: int = 0  # first committed frame the priors may lean on
+    estimated: dict[int, dict[int, tuple]] = field(default_factory=dict)  # term -> frame -> (its data, final)
 
     def history(self, t: int) -> tuple[NDArray, NDArray]:
         """The (up to two) committed frames before t the window's priors lean on."""
         h = slice(max(self.history_from, t - 2), t)
         return self.mu[h], self.g[h]
+
+
+@dataclass(frozen=True, eq=False)
+class _Framewise:
+    """A term assembled from one term per frame: ``pieces`` maps a frame to the term made for
+    it and the frame number that term answers to."""
+
+    pieces: dict[int, tuple[ObservationTerm, int]]
+    n_frames: int
+
+    def residuals(self, frames: NDArray, body: PosedBody) -> tuple[NDArray, NDArray | None]:
+        parts = []
+        for i, t in enumerate(frames):
+            term, own = self.pieces[int(t)]
+            parts.append(term.residuals(np.array([own]), body.select(slice(i, i + 1))))
+        r = np.concatenate([p[0] for p in parts])
+        return r, (None if body.jacobian is None else np.concatenate([p[1] for p in parts]))  # type: ignore[misc]
+
+    def observed(self, frames: NDArray) -> NDArray:
+        return np.concatenate([self.pieces[int(t)][0].observed(np.array([self.pieces[int(t)][1]])) for t in frames])
+
+    def subset(self, frames: NDArray) -> _Framewise:
+        return _Framewise({i: self.pieces[int(t)] for i, t in enumerate(frames)}, len(frames))
 
 
 class Tracker:
@@ -240,8 +264,10 @@ class Tracker:
         for t in range(n_frames):
             f = min(max(1, o.window), n_frames - t)
             frames = np.arange(t, t + f)
-            energy = self.window_energy(terms, frames, fps, *run.history(t), run.alpha_hat, run.activity[frames])
-            res = levenberg_marquardt(energy, self._window_start(run, t, f), lm_opt)
+            s0 = self._window_start(run, t, f)
+            window_terms = self._estimated_terms(run, frames, s0)
+            energy = self.window_energy(window_terms, frames, fps, *run.history(t), run.alpha_hat, run.activity[frames])
+            res = levenberg_marquardt(energy, s0, lm_opt)
             stalled = self._stalled(run.mu[run.history_from : t], run.activity[run.history_from : t], fps)
             if stalled or self.diverged(res.x, res.cost / f, run.recent, terms, frames):
                 res = self._recover(run, t, energy, res, stalled)
@@ -276,6 +302,33 @@ class Tracker:
             # that a clamped, stationary phase before the swing can start moving
             mu[-1] = mu[-2] + (run.mu_guess[t + f - 1] - run.mu_guess[t + f - 2])
         return layout.pack(run.style, mu, g)
+
+    def _estimated_terms(self, run: _Run, frames: NDArray, s0: NDArray) -> Sequence[ObservationTerm]:
+        """The window's terms: those whose data depend on the estimate before each frame
+        (:class:`UsesEstimate`) made for it from the window's start when the frame first enters
+        a window, and again from the committed estimate once the frame before it is committed
+        (when it is the window's first frame)."""
+        if not any(isinstance(term, UsesEstimate) for term in run.terms):
+            return run.terms
+        t = int(frames[0])
+        alpha, mu, g = WindowLayout(self.m, len(frames)).unpack(s0)
+        out: list[ObservationTerm] = []
+        for i, term in enumerate(run.terms):
+            if not isinstance(term, UsesEstimate):
+                out.append(term)
+                continue
+            cache = run.estimated.setdefault(i, {})  # frame -> (its data, made from a committed frame)
+            for j in (int(k) for k in frames):
+                final = j == t  # the frame before it is committed
+                if j in cache and (cache[j][1] or not final):
+                    continue
+                p = max(j - 1, 0)
+                a, m_, g_ = (run.alpha[p], run.mu[p], run.g[p]) if p < t else (alpha, mu[p - t], g[p - t])
+                angles = self.model.pose(np.array([m_]), a).pose
+                previous = pose_body(self.skel, g_[None, :3], g_[None, 3:], angles)
+                cache[j] = (term.at_estimate(np.array([j]), previous), final)
+            out.append(_Framewise({int(k): (cache[int(k)][0], int(k)) for k in frames}, term.n_frames))
+        return out
 
     def _commit(self, run: _Run, t: int, f: int, res: LMResult) -> None:
         """Keep frame t of the window's solution and slide."""
@@ -366,7 +419,7 @@ class Tracker:
             return res
         run.last_search = t
         root = run.g[t - 1, :3] if t > 0 else None
-        fresh = self.window_energy(run.terms, energy.frames, fps, activity=run.activity[energy.frames])
+        fresh = self.window_energy(energy.terms, energy.frames, fps, activity=run.activity[energy.frames])
         _, s3 = self._initial_search(run.terms, run.n_frames, fps, start=t, root_guess=root)
         if s3 is None:
             return res
