@@ -99,17 +99,7 @@ class Camera:
         dn[..., 1, 1] = iz
         dn[..., 1, 2] = -yn * iz
         if self.dist is not None:
-            k1, k2, p1, p2, k3 = self.dist
-            r2 = xn * xn + yn * yn
-            radial = 1 + k1 * r2 + k2 * r2**2 + k3 * r2**3
-            xd = xn * radial + 2 * p1 * xn * yn + p2 * (r2 + 2 * xn * xn)
-            yd = yn * radial + p1 * (r2 + 2 * yn * yn) + 2 * p2 * xn * yn
-            drad = k1 + 2 * k2 * r2 + 3 * k3 * r2**2  # d radial / d r2
-            dd = np.empty(pc.shape[:-1] + (2, 2))
-            dd[..., 0, 0] = radial + xn * drad * 2 * xn + 2 * p1 * yn + p2 * 6 * xn
-            dd[..., 0, 1] = xn * drad * 2 * yn + 2 * p1 * xn + p2 * 2 * yn
-            dd[..., 1, 0] = yn * drad * 2 * xn + p1 * 2 * xn + 2 * p2 * yn
-            dd[..., 1, 1] = radial + yn * drad * 2 * yn + p1 * 6 * yn + 2 * p2 * xn
+            xd, yd, dd = distort_normalised(self.dist, xn, yn)
             dn = dd @ dn
         else:
             xd, yd = xn, yn
@@ -118,6 +108,42 @@ class Camera:
             return uv, dn[..., :0, :], z
         d_cam = dn * np.array([fx, fy])[:, None]
         return uv, d_cam @ self.R_cam_world, z
+
+    def undistort(self, pixels: NDArray, iterations: int = 20, tol: float = 1e-12) -> NDArray:
+        """Normalised image coordinates ``(x / z, y / z)`` (..., 2) of pixels (..., 2): the
+        inverse of :meth:`project` up to depth.
+
+        The distortion is inverted by Newton's method started at the distorted coordinates.
+        Pixels where it does not converge, or converges beyond the fold of the distortion model
+        (where the map stops being one-to-one: its Jacobian's eigenvalues not both with a
+        positive real part), are NaN.
+        """
+        uv = np.asarray(pixels, float)
+        xd = (uv[..., 0] - self.K[0, 2]) / self.K[0, 0]
+        yd = (uv[..., 1] - self.K[1, 2]) / self.K[1, 1]
+        if self.dist is None:
+            return np.stack([xd, yd], -1)
+        x, y = xd.copy(), yd.copy()
+        with np.errstate(all="ignore"):
+            for _ in range(iterations):
+                fx, fy, j = distort_normalised(self.dist, x, y)
+                ex, ey = fx - xd, fy - yd
+                det = j[..., 0, 0] * j[..., 1, 1] - j[..., 0, 1] * j[..., 1, 0]
+                x = x - (j[..., 1, 1] * ex - j[..., 0, 1] * ey) / det
+                y = y - (j[..., 0, 0] * ey - j[..., 1, 0] * ex) / det
+            fx, fy, j = distort_normalised(self.dist, x, y)
+            det = j[..., 0, 0] * j[..., 1, 1] - j[..., 0, 1] * j[..., 1, 0]
+            trace = j[..., 0, 0] + j[..., 1, 1]
+            bad = ~((np.hypot(fx - xd, fy - yd) <= tol * (1.0 + np.hypot(xd, yd))) & (det > 0) & (trace > 0))
+        out = np.stack([x, y], -1)
+        out[bad] = np.nan
+        return out
+
+    def pixel_rays(self, pixels: NDArray) -> NDArray:
+        """Directions (..., 3) in the camera's frame of the rays through pixels (..., 2),
+        scaled to z = 1 (so a distance along the ray is a depth); NaN where :meth:`undistort` is."""
+        xy = self.undistort(pixels)
+        return np.concatenate([xy, np.ones(xy.shape[:-1] + (1,))], -1)
 
     # --------------------------------------------------------------- building
     @classmethod
@@ -152,3 +178,20 @@ class Camera:
         if not self.posed:
             d["posed"] = False
         return d
+
+
+def distort_normalised(dist: NDArray, xn: NDArray, yn: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """OpenCV's radial-tangential distortion of normalised coordinates: ``xd``, ``yd`` and
+    d (xd, yd) / d (xn, yn) (..., 2, 2), for ``dist = k1, k2, p1, p2, k3``."""
+    k1, k2, p1, p2, k3 = dist
+    r2 = xn * xn + yn * yn
+    radial = 1 + k1 * r2 + k2 * r2**2 + k3 * r2**3
+    xd = xn * radial + 2 * p1 * xn * yn + p2 * (r2 + 2 * xn * xn)
+    yd = yn * radial + p1 * (r2 + 2 * yn * yn) + 2 * p2 * xn * yn
+    drad = k1 + 2 * k2 * r2 + 3 * k3 * r2**2  # d radial / d r2
+    dd = np.empty(np.shape(r2) + (2, 2))
+    dd[..., 0, 0] = radial + xn * drad * 2 * xn + 2 * p1 * yn + p2 * 6 * xn
+    dd[..., 0, 1] = xn * drad * 2 * yn + 2 * p1 * xn + p2 * 2 * yn
+    dd[..., 1, 0] = yn * drad * 2 * xn + p1 * 2 * xn + 2 * p2 * yn
+    dd[..., 1, 1] = radial + yn * drad * 2 * yn + p1 * 6 * yn + 2 * p2 * xn
+    return xd, yd, dd

@@ -76,6 +76,21 @@ def image_size(text: str) -> tuple[int, int]:
     return w, h
 
 
+def frame_range(text: str) -> tuple[int, int | None]:
+    """``A:B`` (frames A to B - 1, the file's numbering from 0), ``A:`` or ``:B``."""
+    start, sep, stop = text.partition(":")
+    try:
+        if not sep:
+            raise ValueError
+        a = int(start) if start.strip() else 0
+        b = int(stop) if stop.strip() else None
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a frame range A:B (e.g. 0:240, 100: or :50)") from None
+    if a < 0 or (b is not None and b <= a):
+        raise argparse.ArgumentTypeError(f"{text} is out of range: need 0 <= A < B")
+    return a, b
+
+
 def output_path(text: str) -> str:
     """An output file or folder name (checked further when planned, see :mod:`.outputs`)."""
     if not text.strip():
@@ -86,6 +101,7 @@ def output_path(text: str) -> str:
 EXTRAS = {
     "matplotlib": ("viz", "matplotlib"),
     "av": ("video", "PyAV"),
+    "PIL": ("viz", "Pillow"),
 }
 
 

@@ -25,6 +25,7 @@ from .checks import UsageError
 from .detect import keypoints_for_track, register_detect
 from .outputs import Outputs, describe
 from .progress import bar as _progress
+from .render import register_render
 
 OUTSIDE_WARNING = 0.2  # track warns when more than this fraction of the frames is outside the model
 
@@ -910,4 +911,5 @@ REGISTRY = [
     register_bench,
     register_demo,
     register_detect,
+    register_render,
 ]
