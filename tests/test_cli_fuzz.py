@@ -88,6 +88,13 @@ def inputs(tmp_path_factory) -> Inputs:
     put("cam_text.yml", "this: is: not: opencv\n")
     put("keys_notjson.json", "[[1, 2")
     put("keys_list.json", "[1, 2, 3]")
+    from eigenmotion.cameras import Camera
+
+    start = seq.truth[0, 0]  # the root at frame 0, where the render cases start
+    eye = start + [5.0, 0.0, 0.0]  # looking 60 degrees away from the person: in front, outside the image
+    write_camera(root / "cam_away.json", Camera.look_at(eye, eye + [-2.5, 0.0, 4.33], 600))
+    write_camera(root / "cam_behind.json", Camera.look_at(eye, eye + [5.0, 0.0, 0.0], 600))
+    bad["cam_away.json"], bad["cam_behind.json"] = root / "cam_away.json", root / "cam_behind.json"
     (root / "emptydir").mkdir()
     bad["emptydir"] = root / "emptydir"
     return Inputs(root, model_path, root / "cam.json", root / "kp.json", mocap, bad)
@@ -161,6 +168,7 @@ GOOD = {
     "recognise": ["recognise", "{model}", "{mocap}", "--json", "{out}/r.json"],
     "bench": ["bench", "{mocap}", "--model", "{model}", "--json", "{out}/b.json", "--every", "8"],
     "demo": ["demo", "-o", "{out}/demo", "--every", "16"],
+    "render": ["render", "{mocap}", "-o", "{out}/r", "--frames", "0:16", "--every", "8"],
 }
 
 # option -> (commands that take it, pool of bad values)
@@ -187,6 +195,13 @@ BAD_NUMBERS = [
     ("--camera-height", ["track"], ["0", "-1", "nan", "x"]),
     ("--image-size", ["track"], ["640", "0x480", "axb", "-640x480"]),
     ("--focal-scale", ["evaluate"], ["0", "-1", "nan"]),
+    ("--every", ["render"], POSITIVE_INT),
+    ("--girth", ["render"], ["0", "-1", "nan", "inf", "x"]),
+    ("--noise", ["render"], ["-1", "nan", "inf", "x"]),
+    ("--blur", ["render"], ["-0.5", "nan", "x"]),
+    ("--seed", ["render"], ["-1", "x", "1.5"]),
+    ("--fps", ["render"], ["0", "-30", "nan", "x"]),
+    ("--frames", ["render"], ["5:2", "3:3", "-1:4", "a:b", "7", "", "1.5:3"]),
 ]
 
 
@@ -223,6 +238,18 @@ def _bad_file_cases(inp: Inputs) -> list[tuple[str, list[str], str]]:
             template = [a for a in GOOD[command] if a != "{mocap2}"]
             cases.append((command, [str(f[name]) if a == "{mocap}" else a for a in template], name))
     cases.append(("info", ["info", str(inp.root / "nowhere.bvh")], "nowhere.bvh"))
+    for name in mocaps:
+        cases.append(("render", [str(f[name]) if a == "{mocap}" else a for a in GOOD["render"]], name))
+    cases.append(
+        ("render", [str(inp.root / "nowhere.amc") if a == "{mocap}" else a for a in GOOD["render"]], "nowhere")
+    )
+    for name in ["cam_notjson.json", "cam_empty.json", "cam_text.yml", "junk.txt", "emptydir", "random.npz"]:
+        cases.append(("render", [*GOOD["render"], "--camera", str(f[name])], name))
+    cases.append(("render", [*GOOD["render"], "--camera", str(inp.root / "nocam.json")], "nocam.json"))
+    cases.append(("render", [*GOOD["render"], "--camera", str(f["cam_away.json"])], "cam_away.json"))  # sees nobody
+    cases.append(("render", [*GOOD["render"], "--camera", str(f["cam_behind.json"])], "cam_behind.json"))
+    cases.append(("render", [*GOOD["render"], "--frames", "0:100000"], "--frames"))  # beyond the file
+    cases.append(("render", [*GOOD["render"], "--fps", "25"], "--fps"))  # a video's rate without --video
     kps = [
         "kp_empty.json",
         "kp_notjson.json",
@@ -312,13 +339,17 @@ def _bad_output_cases(inp: Inputs, out: Path) -> list[tuple[list[str], str]]:
         i = base.index(flag)
         for bad in (str(out / "adir"), str(out / "afile" / "x.out"), str(out / "afile" / "deeper" / "x.out"), ""):
             cases.append(([*base[: i + 1], bad, *base[i + 2 :]], flag))
-    for command in ("report", "demo"):
+    for command in ("report", "demo", "render"):
         base = _fill(GOOD[command], inp, out)
         i = base.index("-o")
         for bad in (str(out / "afile"), str(out / "afile" / "sub")):
             cases.append(([*base[: i + 1], bad, *base[i + 2 :]], "-o"))
     base = _fill(GOOD["evaluate"], inp, out)
     cases.append(([*base, "--output", str(out / "afile")], "--output"))
+    base = _fill(GOOD["render"], inp, out)
+    for bad in (str(out / "adir"), str(out / "afile" / "v.mp4"), ""):
+        cases.append(([*base, "--video", bad], "--video"))
+    cases.append((["render", str(inp.mocap), "-o", str(inp.mocap)], "-o"))  # the input as the output folder
     track = _fill(GOOD["track"], inp, out)
     i = track.index("-o")
     for bad in (str(out / "afile" / "t"), str(out / "adir" / "")):
@@ -351,11 +382,13 @@ def test_missing_extras_are_named_before_the_work(inputs, tmp_path, capsys, monk
         ("matplotlib", ["demo"], "eigenmotion[viz]"),
         ("matplotlib", ["track", "--overlay"], "eigenmotion[viz]"),
         ("av", ["track", "--video", str(inputs.files["junk.txt"])], "eigenmotion[video]"),
+        ("PIL", ["render"], "eigenmotion[viz]"),
+        ("av", ["render", "--video", "{out}/v.mp4"], "eigenmotion[video]"),
     ]:
         monkeypatch.setattr(checks, "installed", lambda m, missing=missing: m != missing and real(m))
         out = tmp_path / f"{missing}_{command[0]}{len(command)}"
         out.mkdir()
-        argv = [*_fill(GOOD[command[0]], inputs, out), *command[1:]]
+        argv = _fill([*GOOD[command[0]], *command[1:]], inputs, out)
         if problems := run_case(argv, out, capsys, names=(f"pip install '{extra}'",)):
             failures.append((argv, problems))
     assert not failures, "\n".join(f"{' '.join(a)}: {p}" for a, p in failures)
@@ -415,6 +448,15 @@ def _interruptions(inp: Inputs):
         ),
         ("demo", GOOD["demo"], (c, "evaluate_sequence"), lambda real: _interrupt, ["demo/walk_model.npz"]),
         ("demo", GOOD["demo"], (c, "write_bvh"), _after, ["demo/walk_model.npz", "demo/35_01_tracked.bvh"]),
+        ("render", GOOD["render"], ("eigenmotion.render.scene", "retarget"), lambda real: _interrupt, ["r/truth.npz"]),
+        (
+            "render",
+            [*GOOD["render"], "--video", "{out}/r.mp4"],
+            ("eigenmotion.io.images", "write_png"),
+            lambda real: _after(real, calls=3),
+            ["r/frames/000000.png", "r.mp4"],
+        ),
+        ("render", GOOD["render"], (c.np, "savez_compressed"), _after, ["r/truth.npz", "r/camera.json"]),
     ]
 
 

@@ -141,6 +141,34 @@ def test_distorted_projection_jacobian():
         np.testing.assert_allclose(jac[:, :, k], (cam.project(pts + d) - cam.project(pts - d)) / 2e-6, atol=1e-4)
 
 
+def test_undistort_inverts_the_distortion_and_refuses_beyond_its_fold():
+    base = Camera.look_at([3, 1, 1], [0, 1, 0], 500)
+    cam = Camera(base.K, base.R_cam_world, base.t_cam_world, dist=[0.2, -0.1, 0.01, -0.01, 0.05])
+    pts = np.random.default_rng(1).normal(size=(200, 3)) * 0.5 + [0, 1, 0]
+    pc = cam.to_camera(pts)
+    xy = cam.undistort(cam.project(pts))
+    np.testing.assert_allclose(xy, pc[:, :2] / pc[:, 2:], atol=1e-10)
+    rays = cam.pixel_rays(cam.project(pts))
+    np.testing.assert_allclose(rays, pc / pc[:, 2:], atol=1e-10)  # through the point, scaled to depth 1
+    plain = Camera(base.K, base.R_cam_world, base.t_cam_world)
+    np.testing.assert_allclose(plain.undistort(plain.project(pts)), pc[:, :2] / pc[:, 2:], atol=1e-12)
+    # strong barrel: the distorted radius r (1 + k1 r^2) peaks at r^2 = 1 / (3 |k1|) (here 272 px
+    # from the centre); pixels beyond it are no ray's image
+    barrel = Camera(base.K, base.R_cam_world, base.t_cam_world, dist=[-0.5])
+    corner, middle = barrel.undistort(np.array([[630.0, 470.0], [330.0, 250.0]]))
+    assert np.all(np.isnan(corner)) and np.all(np.isfinite(middle))
+    grid = np.stack(np.meshgrid(np.arange(0, 640, 7.0), np.arange(0, 480, 7.0)), -1).reshape(-1, 2)
+    xy = barrel.undistort(grid)
+    ok = np.all(np.isfinite(xy), axis=1)
+    assert ok.mean() > 0.5
+    back = barrel.project(
+        np.column_stack([xy[ok], np.ones(ok.sum())]) @ barrel.R_cam_world - barrel.R_cam_world.T @ barrel.t_cam_world
+    )
+    np.testing.assert_allclose(back, grid[ok], atol=1e-6)
+    r = np.hypot(grid[:, 0] - 320, grid[:, 1] - 240)
+    assert np.all(ok[r < 260]) and not np.any(ok[r > 280])
+
+
 def test_bad_camera_files(tmp_path):
     p = tmp_path / "c.json"
     p.write_text(

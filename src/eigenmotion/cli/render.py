@@ -44,12 +44,10 @@ def _render(args) -> int:
     if start >= len(motion) or (stop is not None and stop > len(motion)):
         text = f"{start}:{'' if stop is None else stop}"
         raise UsageError(f"--frames {text}: {mocap.name} has {len(motion)} frames (0:{len(motion)})")
+    notes = []  # said at the end, with the result (an interrupted run says only that)
     rest = leading_rest_frames(motion)
     if rest > start and (stop is None or rest < stop):
-        print(
-            f"note: frames 0-{rest - 1} of {mocap.name} are the rest pose that starts the capture: left out",
-            file=sys.stderr,
-        )
+        notes.append(f"note: frames 0-{rest - 1} of {mocap.name} are the rest pose that starts the capture: left out")
     started = time.perf_counter()
     with Outputs(inputs=[mocap, args.camera]) as out:
         folder = out.folder(args.output, "-o/--output")
@@ -63,25 +61,20 @@ def _render(args) -> int:
         cam, canon = scene.camera, scene.motion
         n = len(canon)
         if camera is None:
-            print(
+            notes.append(
                 f"note: no --camera: the synthetic protocol's virtual {cam.width}x{cam.height} camera "
                 f"(focal {cam.K[0, 0]:g} px), placed to see every rendered frame with the root centred "
-                f"at mid-sequence; written as {Path(args.output) / 'camera.json'}",
-                file=sys.stderr,
+                f"at mid-sequence; written as {Path(args.output) / 'camera.json'}"
             )
         elif scene.camera_placed:
-            print(
+            notes.append(
                 f"note: {args.camera} has no pose (only intrinsics): placed as the synthetic protocol's "
-                "virtual camera, seeing every rendered frame",
-                file=sys.stderr,
+                "virtual camera, seeing every rendered frame"
             )
         names = {f"{t:06d}.png" for t in range(n)}
         for sub in ("frames", "masks"):
             if stale := _stale(Path(args.output) / sub, names):
-                print(
-                    f"warning: {Path(args.output) / sub}/ already holds {stale} other files; they stay",
-                    file=sys.stderr,
-                )
+                notes.append(f"warning: {Path(args.output) / sub}/ held {stale} other files from before; they stay")
         volume = body_volume_for(canon, girth=args.girth)
         options = RenderOptions(noise=args.noise, blur=args.blur, seed=args.seed)
         renderer = Renderer(cam, volume, options)
@@ -142,11 +135,12 @@ def _render(args) -> int:
         outside = ~np.all(joints_in_image(cam, joints3d), axis=1)
         written = out.commit()
     if outside.any():
-        print(
+        notes.append(
             f"warning: in {int(outside.sum())} of {n} frames some joints are outside the image "
-            f"(first: frame {int(np.flatnonzero(outside)[0])})",
-            file=sys.stderr,
+            f"(first: frame {int(np.flatnonzero(outside)[0])})"
         )
+    for note in notes:
+        print(note, file=sys.stderr)
     print(
         f"rendered {n} frames of {cam.width}x{cam.height} from {mocap.name} (its frames {scene.frames[0]}-"
         f"{scene.frames[-1]}, every {args.every}; {canon.fps:g} fps) in {seconds:.1f} s"

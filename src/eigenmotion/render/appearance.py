@@ -46,23 +46,26 @@ def key_of(*values: int) -> np.uint64:
 
 
 def _lattice(cells: NDArray, key: NDArray | np.uint64) -> NDArray:
-    """A value in [0, 1) per integer lattice point (..., 3) int64 and key."""
+    """A value in [0, 1) per integer lattice point (..., d) int64 (d <= 3) and key."""
     u = cells.view(np.uint64)
-    h = key ^ (u[..., 0] * _PRIMES[0]) ^ (u[..., 1] * _PRIMES[1]) ^ (u[..., 2] * _PRIMES[2])
+    h = np.asarray(key, np.uint64)
+    for axis in range(cells.shape[-1]):
+        h = h ^ (u[..., axis] * _PRIMES[axis])
     return (_mix(h) >> np.uint64(11)).astype(np.float64) * 2.0**-53
 
 
 def value_noise(points: NDArray, key: NDArray | np.uint64) -> NDArray:
-    """Smooth 3D value noise in [0, 1] at ``points`` (..., 3) (lattice spacing 1): the lattice's
-    values blended with smoothstep weights; ``key`` (broadcast against ``points[..., 0]``)
-    chooses the lattice."""
+    """Smooth value noise in [0, 1] at ``points`` (..., d), d = 2 or 3 (lattice spacing 1): the
+    lattice's values blended with smoothstep weights; ``key`` (broadcast against
+    ``points[..., 0]``) chooses the lattice."""
     base = np.floor(points)
     frac = points - base
     w = frac * frac * (3.0 - 2.0 * frac)
     cells = base.astype(np.int64)
+    d = points.shape[-1]
     out = np.zeros(points.shape[:-1])
-    for corner in range(8):
-        offset = np.array([(corner >> 0) & 1, (corner >> 1) & 1, (corner >> 2) & 1])
+    for corner in range(2**d):
+        offset = np.array([(corner >> a) & 1 for a in range(d)])
         weight = np.prod(np.where(offset, w, 1.0 - w), axis=-1)
         out += weight * _lattice(cells + offset, key)
     return out
@@ -113,7 +116,7 @@ def background(width: int, height: int, seed: int, shapes: int = 40) -> NDArray:
     own colours and textures, and value noise over it all at a few scales."""
     rng = np.random.default_rng([seed, 0])
     jj, ii = np.mgrid[0:height, 0:width].astype(np.float64)
-    plane = np.stack([ii, jj, np.zeros_like(ii)], -1)
+    plane = np.stack([ii, jj], -1)
     horizon = rng.uniform(0.45, 0.7) * height
     wall_top, wall_bottom, floor_near = rng.uniform(0.15, 0.85, (3, 3))
     t = np.clip(jj / max(horizon, 1.0), 0, 1)[..., None]
@@ -127,19 +130,23 @@ def background(width: int, height: int, seed: int, shapes: int = 40) -> NDArray:
         kind = rng.integers(3)
         cx, cy = rng.uniform(0, width), rng.uniform(0, height)
         size = rng.uniform(0.03, 0.25) * max(width, height)
+        reach = 1.5 * size * 3.0  # beyond every shape's extent (aspects up to 3)
+        rows = slice(max(0, int(cy - reach)), min(height, int(cy + reach) + 1))
+        cols = slice(max(0, int(cx - reach)), min(width, int(cx + reach) + 1))
+        x, y = ii[rows, cols] - cx, jj[rows, cols] - cy
         if kind == 0:  # a rectangle
             aspect = rng.uniform(0.3, 3.0)
-            inside = (np.abs(ii - cx) < size * aspect / 2) & (np.abs(jj - cy) < size / aspect / 2)
+            inside = (np.abs(x) < size * aspect / 2) & (np.abs(y) < size / aspect / 2)
         elif kind == 1:  # a disc or an ellipse
             aspect = rng.uniform(0.5, 2.0)
-            inside = ((ii - cx) / (size / 2 * aspect)) ** 2 + ((jj - cy) / (size / 2 / aspect)) ** 2 < 1.0
+            inside = (x / (size / 2 * aspect)) ** 2 + (y / (size / 2 / aspect)) ** 2 < 1.0
         else:  # a bar at an angle
             angle = rng.uniform(0, np.pi)
-            across = -(ii - cx) * np.sin(angle) + (jj - cy) * np.cos(angle)
-            along = (ii - cx) * np.cos(angle) + (jj - cy) * np.sin(angle)
+            across = -x * np.sin(angle) + y * np.cos(angle)
+            along = x * np.cos(angle) + y * np.sin(angle)
             inside = (np.abs(across) < rng.uniform(2, 12)) & (np.abs(along) < size)
-        shade = colour * (0.75 + 0.5 * grains[rng.integers(len(grains))][..., None])
-        image = np.where(inside[..., None], shade, image)
+        grain = grains[rng.integers(len(grains))][rows, cols][inside]
+        image[rows, cols][inside] = colour * (0.75 + 0.5 * grain[:, None])
     for layer, period in enumerate((60.0, 15.0, 4.0)):
         image = image * (0.88 + 0.24 * value_noise(plane / period, key_of(seed, 4, layer))[..., None])
     return np.clip(image, 0.0, 1.0)

@@ -28,6 +28,7 @@ from ..body import BodyVolume
 from ..cameras import Camera
 from ..kinematics import PosedBody, pose_body
 from ..motion import Motion
+from ..retarget import CANONICAL_JOINTS
 from .appearance import background, body_albedo, lambert
 from .raycast import CameraRays, cast, in_camera
 
@@ -139,8 +140,6 @@ class Renderer:
 
     def render(self, body: PosedBody, first: int = 0) -> RenderedFrames:
         """The frames of ``body`` (F posed frames), numbered from ``first`` in the sequence."""
-        if body.skeleton.n_joints <= int(np.max(self.volume.joints, initial=-1)):
-            raise ValueError("the body volume was built for another skeleton")
         placed = self.volume.place(body)
         hits = cast(placed, self.rays)
         n, h, w = hits.labels.shape
@@ -188,15 +187,14 @@ def _quantised(image: NDArray) -> NDArray:
 
 
 def body_volume_for(motion: Motion, girth: float = 1.0) -> BodyVolume:
-    """The body volume of ``motion``'s skeleton (the canonical body's bones), or a clear error
-    for a skeleton that has none of them."""
-    volume = BodyVolume.from_skeleton(motion.skeleton, girth=girth)
-    if volume.n_parts == 0:
+    """The body volume of ``motion``'s skeleton (the canonical body's), or a clear error for
+    another skeleton."""
+    if tuple(motion.skeleton.names) != tuple(CANONICAL_JOINTS):
         raise ValueError(
-            "the motion's skeleton has none of the canonical body's bones: retarget it first "
+            "the motion is not on the canonical body: retarget it first "
             "(eigenmotion.retarget.retarget(motion, exact=True).motion)"
         )
-    return volume
+    return BodyVolume.from_skeleton(motion.skeleton, girth=girth)
 
 
 def render_sequence(
