@@ -244,6 +244,18 @@ def test_placed_volume_subsets_render_like_the_whole(scene):
     np.testing.assert_array_equal(one.depth[0], whole.depth[3])
 
 
+def test_the_renderer_sits_below_the_tracker():
+    """Image cues in ``tracking`` can use the ray caster: ``render`` imports no tracking,
+    evaluation, readers or command line at import time."""
+    import subprocess
+    import sys
+
+    above = tuple(f"eigenmotion.{p}" for p in ("tracking", "evaluation", "cli", "viz"))
+    code = f"import sys, eigenmotion.render; print(sorted(m for m in sys.modules if m.startswith({above!r})))"
+    found = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert found.strip() == "[]"
+
+
 # ------------------------------------------------------------------------------ the command
 
 

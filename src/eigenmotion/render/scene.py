@@ -15,7 +15,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..cameras import Camera
-from ..evaluation.protocol import virtual_camera
 from ..motion import Motion
 from ..retarget import retarget, source_points
 
@@ -81,6 +80,8 @@ def mocap_scene(
         raise ValueError(f"frames {start}:{stop} hold only the rest pose that starts the capture")
     frames = np.arange(first, stop, every)
     part = motion[first:stop:every]
+    from ..evaluation.protocol import virtual_camera  # the protocol's placement (evaluation sits above render)
+
     family, points = source_points(part)
     canonical = retarget(part, exact=True).motion
     placed = camera is None or not camera.posed

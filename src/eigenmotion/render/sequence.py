@@ -153,14 +153,19 @@ class Renderer:
         normals /= np.linalg.norm(normals, axis=1, keepdims=True)
         colour = body_albedo(parts, local, self.options.seed, self.volume.n_parts)
         colour *= lambert(normals, self.light, self.options.ambient)[:, None]
-        clean = np.broadcast_to(self._sharp_plate, (n, h, w, 3)).copy()
-        clean.reshape(-1, 3)[flat] = colour
+        bounds = np.searchsorted(frame, np.arange(n + 1))  # each frame's run of body pixels
         images = np.empty((n, h, w, 3), np.uint8)
+        sd = np.float32(self.options.noise / 255.0)
         for f in range(n):
-            image = _blurred(clean[f], self.options.blur)
-            if self.options.noise > 0:
-                rng = np.random.default_rng([self.options.seed, 1, first + f])
-                image = image + rng.standard_normal(image.shape, np.float32) * np.float32(self.options.noise / 255.0)
+            image = self._sharp_plate.copy()
+            run = slice(bounds[f], bounds[f + 1])
+            image.reshape(-1, 3)[flat[run] - f * h * w] = colour[run]
+            image = _blurred(image, self.options.blur)
+            if sd > 0:
+                noise = np.random.default_rng([self.options.seed, 1, first + f]).standard_normal(
+                    image.shape, np.float32
+                )
+                image += noise * sd
             images[f] = _quantised(image)
         return RenderedFrames(
             first, images, hits.masks, hits.depth, hits.labels, body.positions, self.camera.project(body.positions)
@@ -183,7 +188,9 @@ def _blurred(image: NDArray, sigma: float) -> NDArray:
 
 
 def _quantised(image: NDArray) -> NDArray:
-    return (np.clip(image, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+    scaled = image * np.float32(255.0)
+    scaled += np.float32(0.5)
+    return np.clip(scaled, 0.0, 255.0, out=scaled).astype(np.uint8)
 
 
 def body_volume_for(motion: Motion, girth: float = 1.0) -> BodyVolume:
