@@ -154,25 +154,47 @@ def register_render(sub) -> None:
     p.add_argument("mocap", help="BVH or AMC file (an AMC finds its ASF beside it)")
     p.add_argument(
         "--camera",
+        metavar="CAM",
         help="camera file (.json, OpenCV .yml, .toml rig) in the mocap's world (metres, Y up); with only K it is "
         "placed as the protocol's camera; default: the synthetic protocol's virtual 640x480 camera",
     )
-    p.add_argument("-o", "--output", required=True, type=checks.output_path, help="folder to write")
+    p.add_argument("-o", "--output", required=True, type=checks.output_path, metavar="DIR", help="folder to write")
     p.add_argument(
-        "--video", type=checks.output_path, help="also write the frames as a video (.mp4; the 'video' extra)"
+        "--video",
+        metavar="OUT.mp4",
+        type=checks.output_path,
+        help="also write the frames as a video (.mp4; the 'video' extra)",
     )
-    p.add_argument("--fps", type=checks.positive_float, help="the video's frame rate (default: the rendered frames')")
-    p.add_argument("--every", type=checks.positive_int, default=1, help="render every k-th mocap frame (>= 1)")
+    p.add_argument(
+        "--fps", metavar="F", type=checks.positive_float, help="the video's frame rate (default: the rendered frames')"
+    )
+    p.add_argument(
+        "--every", metavar="K", type=checks.positive_int, default=1, help="render every k-th mocap frame (>= 1)"
+    )
     p.add_argument("--frames", type=checks.frame_range, metavar="A:B", help="the file's frames A to B-1 only")
     p.add_argument(
-        "--girth", type=checks.positive_float, default=1.0, help="the body's thickness, times the default (> 0)"
+        "--girth",
+        metavar="G",
+        type=checks.positive_float,
+        default=1.0,
+        help="the body's thickness, times the default (> 0)",
     )
     p.add_argument(
-        "--noise", type=checks.non_negative_float, default=2.0, help="sensor noise sd, grey levels 0-255 (>= 0)"
+        "--noise",
+        metavar="SIGMA",
+        type=checks.non_negative_float,
+        default=2.0,
+        help="sensor noise sd, grey levels 0-255 (>= 0)",
     )
-    p.add_argument("--blur", type=checks.non_negative_float, default=0.0, help="Gaussian blur sd, pixels (>= 0)")
     p.add_argument(
-        "--seed", type=checks.non_negative_int, default=0, help="chooses background, colours, textures and noise"
+        "--blur", metavar="PX", type=checks.non_negative_float, default=0.0, help="Gaussian blur sd, pixels (>= 0)"
+    )
+    p.add_argument(
+        "--seed",
+        metavar="N",
+        type=checks.non_negative_int,
+        default=0,
+        help="chooses background, colours, textures and noise",
     )
     p.add_argument("--depth", action="store_true", help="also store per-pixel depth and part labels in truth.npz")
     p.set_defaults(run=_render)
