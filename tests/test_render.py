@@ -45,20 +45,23 @@ def _placed(scene, frames=slice(None)):
 
 
 def _cameras(scene):
-    """The protocol's camera, the same with lens distortion, and one close to the pelvis whose
-    near parts straddle the camera's plane (unbounded silhouettes)."""
+    """The protocol's camera, the same with lens distortion, with a barrel distortion that folds
+    before the image's corners (rays there are NaN: they see nothing), and one close to the
+    pelvis whose near parts straddle the camera's plane (unbounded silhouettes)."""
     cam = scene.camera
     distorted = replace(cam, dist=np.array([-0.25, 0.08, 0.002, -0.001, 0.0]))
     pelvis = scene.motion.positions()[0, 0]
     close = Camera.look_at(pelvis + [0.0, 0.1, 0.3], pelvis, 300.0, 160, 120)
-    return {"pinhole": cam, "distorted": distorted, "close": close}
+    folded = replace(cam, dist=np.array([-0.6, 0.0, 0.0, 0.0, 0.0]))
+    return {"pinhole": cam, "distorted": distorted, "folded": folded, "close": close}
 
 
-@pytest.mark.parametrize("which", ["pinhole", "distorted", "close"])
+@pytest.mark.parametrize("which", ["pinhole", "distorted", "folded", "close"])
 def test_the_compiled_ray_caster_equals_its_numpy_twin(scene, which):
     cam = _cameras(scene)[which]
     _, placed = _placed(scene)
     rays = CameraRays.of(cam)
+    assert np.isnan(rays.xy).any() == (which == "folded")
     hits = cast(placed, rays)
     rng = np.random.default_rng(3)
     ys, xs = np.nonzero(hits.masks.any(axis=0))
