@@ -249,6 +249,8 @@ def _bad_file_cases(inp: Inputs) -> list[tuple[str, list[str], str]]:
     cases.append(("render", [*GOOD["render"], "--camera", str(f["cam_away.json"])], "cam_away.json"))  # sees nobody
     cases.append(("render", [*GOOD["render"], "--camera", str(f["cam_behind.json"])], "cam_behind.json"))
     cases.append(("render", [*GOOD["render"], "--frames", "0:100000"], "--frames"))  # beyond the file
+    rest = ["render", str(bundled("07_04")), "-o", "{out}/r", "--frames", "0:3"]  # the BVH's leading rest pose
+    cases.append(("render", rest, "--frames"))
     cases.append(("render", [*GOOD["render"], "--fps", "25"], "--fps"))  # a video's rate without --video
     kps = [
         "kp_empty.json",

@@ -46,8 +46,15 @@ def _render(args) -> int:
         raise UsageError(f"--frames {text}: {mocap.name} has {len(motion)} frames (0:{len(motion)})")
     notes = []  # said at the end, with the result (an interrupted run says only that)
     rest = leading_rest_frames(motion)
-    if rest > start and (stop is None or rest < stop):
-        notes.append(f"note: frames 0-{rest - 1} of {mocap.name} are the rest pose that starts the capture: left out")
+    if rest > start:
+        if stop is not None and rest >= stop:
+            raise UsageError(
+                f"--frames {start}:{stop}: frames 0-{rest - 1} of {mocap.name} are the rest pose that starts the "
+                "capture; choose later frames"
+            )
+        notes.append(
+            f"note: frames {start}-{rest - 1} of {mocap.name} are the rest pose that starts the capture: left out"
+        )
     started = time.perf_counter()
     with Outputs(inputs=[mocap, args.camera]) as out:
         folder = out.folder(args.output, "-o/--output")
@@ -56,8 +63,6 @@ def _render(args) -> int:
             scene = mocap_scene(motion, camera, start, stop, args.every)
         except CameraViewError as exc:
             raise UsageError(f"--camera {args.camera}: {exc}" if args.camera else str(exc)) from None
-        except ValueError as exc:
-            raise UsageError(f"--frames: {exc}") from None
         cam, canon = scene.camera, scene.motion
         n = len(canon)
         if camera is None:
