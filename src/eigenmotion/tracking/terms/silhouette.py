@@ -35,21 +35,10 @@ from .silhouette_kernel import silhouette_kernel
 RIM_POINTS = 8  # surface points around each ellipsoid's long axis (at mid-length), plus its two ends
 
 
-def pixel_rays(camera: Camera, pixels: NDArray, iterations: int = 8) -> NDArray:
-    """Unit world directions (n, 3) of the lines of sight through ``pixels`` (n, 2) (from the
-    camera's centre); lens distortion is undone by Newton steps on the projection."""
-    pix = np.asarray(pixels, float).reshape(-1, 2)
-    k = camera.K
-    xy = np.column_stack([(pix[:, 0] - k[0, 2]) / k[0, 0], (pix[:, 1] - k[1, 2]) / k[1, 1]])
-    r_wc = camera.R_cam_world.T
-    if camera.distorted:
-        for _ in range(iterations):
-            pc = np.column_stack([xy, np.ones(len(xy))])
-            world = (pc - camera.t_cam_world) @ camera.R_cam_world
-            uv, duv, _ = camera.project_with_jacobian(world)
-            jxy = duv @ r_wc[:, :2]  # d pixel / d (x, y) on the z = 1 plane, (n, 2, 2)
-            xy = xy - np.linalg.solve(jxy, (uv - pix)[..., None])[..., 0]
-    d = np.column_stack([xy, np.ones(len(xy))]) @ r_wc.T
+def pixel_rays(camera: Camera, pixels: NDArray) -> NDArray:
+    """Unit world directions (n, 3) of the lines of sight through ``pixels`` (n, 2), from the
+    camera's centre (lens distortion undone by :meth:`Camera.undistort`; NaN where it cannot be)."""
+    d = camera.pixel_rays(np.asarray(pixels, float).reshape(-1, 2)) @ camera.R_cam_world
     return d / np.linalg.norm(d, axis=1, keepdims=True)
 
 
@@ -116,8 +105,10 @@ class SilhouetteTerm:
         for t in np.flatnonzero(frame_ok):
             vs, us = np.nonzero(masks[t])
             pick = rng.choice(len(us), size=min(self.samples, len(us)), replace=False)
-            rays[t, : len(pick)] = pixel_rays(cam, np.column_stack([us[pick] + 0.5, vs[pick] + 0.5]))
-            ray_ok[t, : len(pick)] = True
+            r = pixel_rays(cam, np.column_stack([us[pick] + 0.5, vs[pick] + 0.5]))
+            fine = np.isfinite(r).all(1)  # pixels beyond the lens model's fold have no line of sight
+            rays[t, : len(pick)] = np.where(fine[:, None], r, 0.0)
+            ray_ok[t, : len(pick)] = fine
             outside[t] = distance_transform_edt(~masks[t])
         rim = np.ascontiguousarray(_rim(self.volume) * self.volume.radii[:, None, :])
         arrays = {
