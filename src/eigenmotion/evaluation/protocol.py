@@ -47,6 +47,49 @@ PAPER9 = ("l_ankle", "r_ankle", "l_knee", "r_knee", "chest", "head", "l_shoulder
 VIEWS = {"side": 90.0, "front": 0.0, "diagonal": 45.0, "back": 180.0}
 SKELETONS = ("own", "model", "estimated")
 CAMERAS = ("full", "intrinsics", "guess")
+CUES = ("joints", "silhouette", "flow")
+
+
+@dataclass(frozen=True, eq=False)
+class RenderedImages:
+    """A synthetic sequence rendered through its camera (:mod:`eigenmotion.render`): the frames
+    and the foreground masks background subtraction finds in them (noisy, as a user's are)."""
+
+    images: NDArray
+    masks: NDArray
+
+
+def render_images(seq: SyntheticSequence, seed: int = 0) -> RenderedImages:
+    """Render ``seq``'s own body (its canonical retargeting) through the protocol camera over a
+    cluttered background with sensor noise, and subtract the empty background."""
+    from ..body import BodyVolume
+    from ..images import masks_from_background
+    from ..render import RenderedFrames, Renderer, RenderOptions
+
+    renderer = Renderer(seq.camera, BodyVolume.from_skeleton(seq.truth_canonical.skeleton), RenderOptions(seed=seed))
+    frames = RenderedFrames.join(list(renderer.frames(seq.truth_canonical)))
+    return RenderedImages(frames.images, masks_from_background(frames.images, renderer.background_image))
+
+
+def observation_terms(
+    camera: Camera, seq: SyntheticSequence, cues: tuple[str, ...], images: RenderedImages | None, skeleton: Skeleton
+) -> list:
+    """The terms of ``cues`` seen through ``camera``: the 2D joints, the silhouettes and the flow
+    of ``images``, the latter two with the ellipsoids of ``skeleton`` (the body the tracker is
+    given, or its start when the body is estimated)."""
+    from ..body import BodyVolume
+    from ..tracking.terms.flow import FlowTerm
+    from ..tracking.terms.silhouette import SilhouetteTerm
+
+    terms: list = projection_terms(camera, seq.keypoints, seq.joints) if "joints" in cues else []
+    if "silhouette" in cues or "flow" in cues:
+        assert images is not None
+        volume = BodyVolume.from_skeleton(skeleton)
+        if "silhouette" in cues:
+            terms.append(SilhouetteTerm(camera, images.masks, volume))
+        if "flow" in cues:
+            terms.append(FlowTerm(camera, images.images, volume))
+    return terms
 
 
 def virtual_camera(
@@ -305,8 +348,13 @@ def evaluate_sequence(
     elevation: float = 0.0,
     body_prior: BodyPrior | None = None,
     progress: Callable[[str], Callable[[int, int], None]] | None = None,
+    cues: tuple[str, ...] = ("joints",),
 ) -> tuple[SequenceResult, TrackResult]:
     """Track one mocap sequence from its virtual 2D projections and measure the errors.
+
+    ``cues`` are what the tracker sees: ``"joints"`` (the 2D joints of ``joints``, with
+    ``noise_px`` and ``drop``), ``"silhouette"`` and ``"flow"`` (the sequence rendered through
+    the protocol camera, :func:`render_images`; masks by background subtraction).
 
     ``skeleton``: ``"own"`` tracks with the sequence's own bone lengths; ``"model"`` with the
     model's mean skeleton scaled from the floor; ``"estimated"`` estimates the proportions
@@ -327,17 +375,25 @@ def evaluate_sequence(
         raise ValueError(f"focal_scale must be positive, got {focal_scale}")
     if global_style and (skeleton == "estimated" or camera != "full" or focal_scale != 1.0):
         raise ValueError("the global one-style fit runs with the own or model skeleton and the full camera")
+    cues = tuple(cues)
+    if not cues or any(c not in CUES for c in cues):
+        raise ValueError(f"cues must be some of {', '.join(CUES)}, got {', '.join(cues) or 'none'}")
     seq = synthetic_sequence(path, joints, noise_px, drop, seed, view, every, elevation)
+    images = render_images(seq, seed) if set(cues) - {"joints"} else None  # before the clock: not tracking
     own = seq.truth_canonical.skeleton
     opts = options or TrackerOptions()
-    inputs = {"skeleton": skeleton, "camera": camera, "height_m": round(stature(own), 4)}
+    inputs = {"skeleton": skeleton, "camera": camera, "height_m": round(stature(own), 4), "cues": list(cues)}
     if focal_scale != 1.0:
         inputs["focal_scale"] = focal_scale
     if skeleton == "estimated" and body_prior is None:  # built before the clock starts: it is not tracking
         body_prior = held_out_prior(path)
     started = time.perf_counter()
     cam, skel_given, body = protocol_inputs(model, seq, path, skeleton, camera, focal_scale, opts, body_prior)
-    terms = projection_terms(cam, seq.keypoints, seq.joints)
+    start_body = (
+        skel_given if skel_given is not None else (body.prior.skeleton(body.stature) if body else model.skeleton)
+    )
+    make_terms = partial(observation_terms, seq=seq, cues=cues, images=images, skeleton=start_body)
+    terms = make_terms(cam)
     if global_style:
         tracker = Tracker(model, skel_given, opts)
         tracked = tracker.track(terms, seq.n_frames, seq.fps, progress=progress("tracking") if progress else None)
@@ -346,7 +402,7 @@ def evaluate_sequence(
         return score(seq, result, time.perf_counter() - started, inputs=inputs, outside=judged), result
     out = track_observations(
         model,
-        partial(projection_terms, keypoints=seq.keypoints, joints=seq.joints),
+        make_terms,
         seq.n_frames,
         seq.fps,
         cam,
@@ -360,7 +416,7 @@ def evaluate_sequence(
     if out.notes:
         inputs["notes"] = out.notes
     seconds = time.perf_counter() - started
-    terms = projection_terms(out.camera, seq.keypoints, seq.joints)
+    terms = make_terms(out.camera)
     judged = outside_model(Tracker(model, out.result.skeleton, opts), terms, out.result, refinement=refinement)
     return score(seq, out.result, seconds, out.camera, inputs, judged), out.result
 
