@@ -195,6 +195,8 @@ BAD_NUMBERS = [
     ("--camera-height", ["track"], ["0", "-1", "nan", "x"]),
     ("--image-size", ["track"], ["640", "0x480", "axb", "-640x480"]),
     ("--focal-scale", ["evaluate"], ["0", "-1", "nan"]),
+    ("--cues", ["evaluate"], ["", ",", "joints,joints", "stereo", "joints;silhouette"]),
+    ("--elevation", ["evaluate"], ["nan", "inf", "x"]),
     ("--every", ["render"], POSITIVE_INT),
     ("--girth", ["render"], ["0", "-1", "nan", "inf", "x"]),
     ("--noise", ["render"], ["-1", "nan", "inf", "x"]),

@@ -43,6 +43,7 @@ non_negative_float = _checked(float, lambda v: v >= 0, ">= 0")
 fraction = _checked(float, lambda v: 0 <= v < 1, "in [0, 1)")
 variance_fraction = _checked(float, lambda v: 0 < v <= 1, "in (0, 1]")
 integer = _checked(int, lambda v: True, "an integer")
+elevation_deg = _checked(float, lambda v: -80 <= v <= 80, "an angle in [-80, 80] degrees")
 
 
 def at_least(low: int) -> Callable[[str], float]:
@@ -89,6 +90,18 @@ def frame_range(text: str) -> tuple[int, int | None]:
     if a < 0 or (b is not None and b <= a):
         raise argparse.ArgumentTypeError(f"{text} is out of range: need 0 <= A < B")
     return a, b
+
+
+def cue_list(text: str) -> tuple[str, ...]:
+    """Comma-separated cues, each one of joints, silhouette, flow, none repeated."""
+    known = ("joints", "silhouette", "flow")
+    cues = tuple(c.strip() for c in text.split(",") if c.strip())
+    bad = [c for c in cues if c not in known]
+    if not cues or bad:
+        raise argparse.ArgumentTypeError(f"expected a comma-separated list of {', '.join(known)}, got {text!r}")
+    if len(set(cues)) != len(cues):
+        raise argparse.ArgumentTypeError(f"a cue is named twice in {text!r}")
+    return cues
 
 
 def output_path(text: str) -> str:

@@ -271,6 +271,7 @@ def _evaluate(args) -> int:
                 focal_scale=args.focal_scale,
                 elevation=args.elevation,
                 progress=_stage_progress(f),
+                cues=args.cues,
             )
             results.append(seq)
             print(
@@ -365,7 +366,15 @@ def register_evaluate(sub) -> None:
     p.add_argument(
         "--focal-scale", type=checks.positive_float, default=1.0, help="multiply the focal length given to the tracker"
     )
-    p.add_argument("--elevation", type=float, default=0.0, help="raise the virtual camera to look down (degrees)")
+    p.add_argument("--elevation", type=checks.elevation_deg, default=0.0, help="raise the virtual camera to look down (degrees)")
+    p.add_argument(
+        "--cues",
+        type=checks.cue_list,
+        default=("joints",),
+        metavar="CUES",
+        help="what the tracker sees, comma-separated: joints (the 2D joints), silhouette, flow (the sequence "
+        "rendered through the camera, masks by background subtraction); default joints",
+    )
     p.add_argument("--every", type=checks.positive_int, default=1, help="use every k-th frame (>= 1)")
     p.add_argument("--global", dest="global_style", action="store_true", help="refine with one style for the sequence")
     p.add_argument("--json", type=checks.output_path, help="summary JSON file")
