@@ -366,7 +366,9 @@ def register_evaluate(sub) -> None:
     p.add_argument(
         "--focal-scale", type=checks.positive_float, default=1.0, help="multiply the focal length given to the tracker"
     )
-    p.add_argument("--elevation", type=checks.elevation_deg, default=0.0, help="raise the virtual camera to look down (degrees)")
+    p.add_argument(
+        "--elevation", type=checks.elevation_deg, default=0.0, help="raise the virtual camera to look down (degrees)"
+    )
     p.add_argument(
         "--cues",
         type=checks.cue_list,

@@ -21,7 +21,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from functools import partial
+from functools import cached_property, partial
 from pathlib import Path
 
 import numpy as np
@@ -58,6 +58,13 @@ class RenderedImages:
     images: NDArray
     masks: NDArray
 
+    @cached_property
+    def mask_data(self):
+        """The masks prepared for the silhouette term, once for every camera it is seen through."""
+        from ..tracking.terms.silhouette import MaskData
+
+        return MaskData(self.masks)
+
 
 def render_images(seq: SyntheticSequence, seed: int = 0) -> RenderedImages:
     """Render ``seq``'s own body (its canonical retargeting) through the protocol camera over a
@@ -86,7 +93,7 @@ def observation_terms(
         assert images is not None
         volume = BodyVolume.from_skeleton(skeleton)
         if "silhouette" in cues:
-            terms.append(SilhouetteTerm(camera, images.masks, volume))
+            terms.append(SilhouetteTerm(camera, images.mask_data, volume))
         if "flow" in cues:
             terms.append(FlowTerm(camera, images.images, volume))
     return terms

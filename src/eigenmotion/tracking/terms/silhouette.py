@@ -51,6 +51,80 @@ def _rim(volume: BodyVolume) -> NDArray:
     return np.broadcast_to(np.concatenate([ring, ends]), (volume.n_parts, RIM_POINTS + 2, 3))
 
 
+OUTSIDE_MARGIN_PX = 96  # the distance outside the mask is computed this far around its box
+
+
+@dataclass(frozen=True, eq=False)
+class MaskData:
+    """Foreground masks prepared once for any camera: sampled foreground pixels and the
+    distance (px) outside each mask, computed within ``OUTSIDE_MARGIN_PX`` of the mask's box
+    (beyond it, the distance at the box's edge: a body that far off is pulled back by the lines
+    of sight).
+
+    Attributes
+    ----------
+    masks : (T, H, W) bool, True on the person
+    samples : foreground pixels sampled per frame
+    seed : the samples' seed
+    """
+
+    masks: NDArray
+    samples: int = 120
+    seed: int = 0
+    _pixels: NDArray = field(init=False, repr=False)  # (T, S, 2) the sampled pixels' centres
+    _pixel_ok: NDArray = field(init=False, repr=False)  # (T, S)
+    _outside: NDArray = field(init=False, repr=False)  # (T, H, W) float32
+    _frame_ok: NDArray = field(init=False, repr=False)  # (T,) the mask is neither empty nor full
+
+    def __post_init__(self) -> None:
+        masks = np.asarray(self.masks)
+        if masks.ndim != 3:
+            raise ValueError(f"masks must have shape (T, H, W), got {masks.shape}")
+        if masks.dtype != bool:
+            if not np.issubdtype(masks.dtype, np.number) or not np.all(np.isin(masks, (0, 1))):
+                raise ValueError("masks must be boolean (or 0 / 1)")
+            masks = masks.astype(bool)
+        n, h, w = masks.shape
+        rng = np.random.default_rng(self.seed)
+        pixels = np.zeros((n, self.samples, 2))
+        pixel_ok = np.zeros((n, self.samples), bool)
+        outside = np.zeros((n, h, w), np.float32)
+        area = masks.reshape(n, -1).sum(1)
+        frame_ok = (area > 0) & (area < h * w)
+        for t in np.flatnonzero(frame_ok):
+            vs, us = np.nonzero(masks[t])
+            pick = rng.choice(len(us), size=min(self.samples, len(us)), replace=False)
+            pixels[t, : len(pick)] = np.column_stack([us[pick] + 0.5, vs[pick] + 0.5])
+            pixel_ok[t, : len(pick)] = True
+            y0, y1 = max(vs.min() - OUTSIDE_MARGIN_PX, 0), min(vs.max() + OUTSIDE_MARGIN_PX + 1, h)
+            x0, x1 = max(us.min() - OUTSIDE_MARGIN_PX, 0), min(us.max() + OUTSIDE_MARGIN_PX + 1, w)
+            box = distance_transform_edt(~masks[t, y0:y1, x0:x1])
+            outside[t] = box.max()
+            outside[t, y0:y1, x0:x1] = box
+        for name, value in (
+            ("masks", masks),
+            ("_pixels", pixels),
+            ("_pixel_ok", pixel_ok),
+            ("_outside", outside),
+            ("_frame_ok", frame_ok),
+        ):
+            value.flags.writeable = False
+            object.__setattr__(self, name, value)
+
+    @property
+    def n_frames(self) -> int:
+        return len(self.masks)
+
+    def subset(self, frames: NDArray) -> MaskData:
+        """The same data for some frames (no recomputation)."""
+        out = object.__new__(MaskData)
+        for name in ("samples", "seed"):
+            object.__setattr__(out, name, getattr(self, name))
+        for name in ("masks", "_pixels", "_pixel_ok", "_outside", "_frame_ok"):
+            object.__setattr__(out, name, getattr(self, name)[frames])
+        return out
+
+
 @dataclass(frozen=True, eq=False)
 class SilhouetteTerm:
     """Foreground masks seen by one camera.
@@ -58,75 +132,61 @@ class SilhouetteTerm:
     Attributes
     ----------
     camera : Camera (its image size must be the masks')
-    masks : (T, H, W) bool, True on the person
+    masks : (T, H, W) bool, True on the person — or their :class:`MaskData`, prepared once for
+        several cameras or terms
     volume : the body's ellipsoids
-    samples : foreground pixels sampled per frame for the lines of sight
+    samples : foreground pixels sampled per frame for the lines of sight (when ``masks`` are
+        not prepared yet)
     weight : inverse variance of a line of sight's distance (1 / m^2)
     weight_outside : inverse variance of a body point's distance outside the mask (1 / px^2;
         0: the paper's one-directional term)
     max_distance : cap of a line of sight's distance (m)
-    seed : the pixel samples' seed
+    seed : the pixel samples' seed (when ``masks`` are not prepared yet)
     """
 
     camera: Camera
-    masks: NDArray
+    masks: NDArray | MaskData
     volume: BodyVolume
     samples: int = 120
     weight: float = 2.5e3
     weight_outside: float = 0.05
     max_distance: float = 0.3
     seed: int = 0
+    data: MaskData = field(init=False, repr=False)
     _rays: NDArray = field(init=False, repr=False)  # (T, S, 3) unit directions of the samples
     _ray_ok: NDArray = field(init=False, repr=False)  # (T, S)
-    _outside: NDArray = field(init=False, repr=False)  # (T, H, W) float32 px to the nearest foreground
-    _frame_ok: NDArray = field(init=False, repr=False)  # (T,)
     _rim_points: NDArray = field(init=False, repr=False)  # (K, R, 3) surface points in each ellipsoid's axes
 
     def __post_init__(self) -> None:
-        masks = np.asarray(self.masks)
+        data = self.masks if isinstance(self.masks, MaskData) else MaskData(self.masks, self.samples, self.seed)
         cam = self.camera
-        if masks.ndim != 3:
-            raise ValueError(f"masks must have shape (T, H, W), got {masks.shape}")
-        if masks.shape[1:] != (cam.height, cam.width):
-            raise ValueError(
-                f"masks are {masks.shape[2]} x {masks.shape[1]} px but the camera's image is {cam.width} x {cam.height}"
-            )
-        if masks.dtype != bool:
-            if not np.issubdtype(masks.dtype, np.number) or not np.all(np.isin(masks, (0, 1))):
-                raise ValueError("masks must be boolean (or 0 / 1)")
-            masks = masks.astype(bool)
-        n, h, w = masks.shape
-        rng = np.random.default_rng(self.seed)
-        rays = np.zeros((n, self.samples, 3))
-        ray_ok = np.zeros((n, self.samples), bool)
-        outside = np.zeros((n, h, w), np.float32)
-        area = masks.reshape(n, -1).sum(1)
-        frame_ok = (area > 0) & (area < h * w)
-        for t in np.flatnonzero(frame_ok):
-            vs, us = np.nonzero(masks[t])
-            pick = rng.choice(len(us), size=min(self.samples, len(us)), replace=False)
-            r = pixel_rays(cam, np.column_stack([us[pick] + 0.5, vs[pick] + 0.5]))
-            fine = np.isfinite(r).all(1)  # pixels beyond the lens model's fold have no line of sight
-            rays[t, : len(pick)] = np.where(fine[:, None], r, 0.0)
-            ray_ok[t, : len(pick)] = fine
-            outside[t] = distance_transform_edt(~masks[t])
+        n, h, w = data.masks.shape
+        if (h, w) != (cam.height, cam.width):
+            raise ValueError(f"masks are {w} x {h} px but the camera's image is {cam.width} x {cam.height}")
+        s = data._pixels.shape[1]
+        r = pixel_rays(cam, data._pixels.reshape(-1, 2)).reshape(n, s, 3)
+        fine = np.isfinite(r).all(-1)  # pixels beyond the lens model's fold have no line of sight
+        rays = np.where(fine[..., None], r, 0.0)
+        ray_ok = data._pixel_ok & fine
         rim = np.ascontiguousarray(_rim(self.volume) * self.volume.radii[:, None, :])
-        arrays = {
-            "masks": masks,
-            "_rays": rays,
-            "_ray_ok": ray_ok,
-            "_outside": outside,
-            "_frame_ok": frame_ok,
-            "_rim_points": rim,
-        }
-        for name, value in arrays.items():
+        for name, value in (("_rays", rays), ("_ray_ok", ray_ok), ("_rim_points", rim)):
             value.flags.writeable = False
             object.__setattr__(self, name, value)
+        object.__setattr__(self, "data", data)
+        object.__setattr__(self, "samples", s)
+
+    @property
+    def _outside(self) -> NDArray:
+        return self.data._outside
+
+    @property
+    def _frame_ok(self) -> NDArray:
+        return self.data._frame_ok
 
     # ---------------------------------------------------------------- ObservationTerm
     @property
     def n_frames(self) -> int:
-        return len(self.masks)
+        return self.data.n_frames
 
     @property
     def n_rim(self) -> int:
@@ -205,7 +265,7 @@ class SilhouetteTerm:
         return np.concatenate([self._ray_ok[frames], rim & (self.weight_outside > 0)], axis=1)
 
     def subset(self, frames: NDArray) -> SilhouetteTerm:
-        return replace(self, masks=self.masks[frames])
+        return replace(self, masks=self.data.subset(frames))
 
     # ---------------------------------------------------------------- capabilities
     @property
@@ -222,7 +282,7 @@ class SilhouetteTerm:
         near half its height), at the depth where the body's stature spans that extent."""
         if not self._frame_ok[frame]:
             return None
-        vs, us = np.nonzero(self.masks[frame])
+        vs, us = np.nonzero(self.data.masks[frame])
         extent = float(vs.max() - vs.min() + 1)
         cam = self.camera
         depth = cam.K[1, 1] * stature(skeleton) / extent
