@@ -406,3 +406,32 @@ def test_track_refuses_a_camera_that_turns_the_person_upside_down(model_file, tm
     assert main(args) == 2
     assert "not upright" in capsys.readouterr().err
     assert not (tmp_path / "out" / "walk.json").exists()
+
+
+def test_evaluate_from_rendered_silhouettes(model_file, tmp_path):
+    """The protocol renders the walk and tracks it from its silhouettes and the paper's nine
+    joints (noisy, a third dropped)."""
+    out = tmp_path / "sil.json"
+    args = [
+        "evaluate",
+        str(model_file),
+        str(bundled("07_01")),
+        "--every",
+        "8",
+        "--joints",
+        "paper9",
+        "--noise-px",
+        "2",
+        "--drop",
+        "0.3",
+        "--cues",
+        "joints,silhouette",
+        "--json",
+        str(out),
+    ]
+    assert main(args) == 0
+    res = json.loads(out.read_text())
+    seq = res["sequences"][0]
+    assert seq["inputs"]["cues"] == ["joints", "silhouette"]
+    # measured: 23.1 mm; the same input without the silhouette: 29.6 mm
+    assert res["mean_3d_mm"] < 27
