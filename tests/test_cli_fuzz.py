@@ -195,6 +195,7 @@ BAD_NUMBERS = [
     ("--camera-height", ["track"], ["0", "-1", "nan", "x"]),
     ("--image-size", ["track"], ["640", "0x480", "axb", "-640x480"]),
     ("--focal-scale", ["evaluate"], ["0", "-1", "nan"]),
+    ("--drop-runs", ["evaluate"], ["-1", "nan", "x"]),
     ("--cues", ["evaluate"], ["", ",", "joints,joints", "stereo", "joints;silhouette"]),
     ("--elevation", ["evaluate"], ["nan", "inf", "x"]),
     ("--every", ["render"], POSITIVE_INT),

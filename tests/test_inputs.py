@@ -185,3 +185,14 @@ def test_bad_camera_files(tmp_path):
     y.write_text("%YAML:1.0\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 1, 2 ]\n")
     with pytest.raises(MotionFileError, match="camera_matrix needs 9 numbers"):
         read_camera(y)
+
+
+def test_dropped_joints_hide_in_runs():
+    from eigenmotion.evaluation.protocol import hidden_runs
+
+    mask = hidden_runs(np.random.default_rng(0), (300, 9), 0.3, 15)
+    assert abs(mask.mean() - 0.3) < 0.03
+    for j in range(9):  # every hidden stretch is at least a run long (runs may merge)
+        edges = np.diff(np.concatenate([[0], mask[:, j].astype(int), [0]]))
+        starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+        assert np.all(ends - starts >= 15)

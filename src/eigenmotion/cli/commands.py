@@ -272,6 +272,7 @@ def _evaluate(args) -> int:
                 elevation=args.elevation,
                 progress=_stage_progress(f),
                 cues=args.cues,
+                drop_runs=args.drop_runs,
             )
             results.append(seq)
             print(
@@ -347,6 +348,13 @@ def register_evaluate(sub) -> None:
     p.add_argument("--joints", choices=["all", "paper9"], default="all")
     p.add_argument("--noise-px", type=checks.non_negative_float, default=0.0, help="2D noise sd (pixels, >= 0)")
     p.add_argument("--drop", type=checks.fraction, default=0.0, help="fraction of 2D joints dropped at random, [0, 1)")
+    p.add_argument(
+        "--drop-runs",
+        type=checks.non_negative_float,
+        default=0.0,
+        metavar="SECONDS",
+        help="hide the dropped joints in runs of this length, as occlusions do (0: one frame at a time)",
+    )
     p.add_argument("--seed", type=checks.integer, default=0)
     p.add_argument("--view", choices=["side", "front", "diagonal", "back"], default="side")
     p.add_argument(

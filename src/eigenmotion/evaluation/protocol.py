@@ -267,9 +267,11 @@ def synthetic_sequence(
     view: str = "side",
     every: int = 1,
     elevation: float = 0.0,
+    drop_runs: float = 0.0,
 ) -> SyntheticSequence:
     """Project a mocap file (or a loaded Motion) through the protocol's virtual camera, with
-    optional noise and drops."""
+    optional noise and drops: a fraction ``drop`` of the joints' observations, at random, or
+    with ``drop_runs`` (seconds) hidden in runs of that length, as occlusions hide them."""
     motion = (path if isinstance(path, Motion) else load_motion(path)).without_leading_rest_frame()[::every]
     path = (motion.source or "motion") if isinstance(path, Motion) else path
     fam, truth = source_points(motion)
@@ -283,9 +285,26 @@ def synthetic_sequence(
         raise ValueError(f"joints must be 'all' or 'paper9', got {joints!r}")
     rng = np.random.default_rng(seed)
     kp = cam.project(truth[:, sel]) + rng.normal(size=(len(truth), len(sel), 2)) * noise_px
-    if drop > 0:
+    if drop > 0 and drop_runs > 0:
+        kp[hidden_runs(rng, kp.shape[:2], drop, max(1, round(drop_runs * motion.fps)))] = np.nan
+    elif drop > 0:
         kp[rng.random(kp.shape[:2]) < drop] = np.nan
     return SyntheticSequence(str(path), fam, motion.fps, truth, truth_canon, cam, kp, sel)
+
+
+def hidden_runs(rng: np.random.Generator, shape: tuple[int, int], fraction: float, length: int) -> NDArray:
+    """(T, K) bool: for each joint, runs of ``length`` frames hidden at random starts until about
+    ``fraction`` of its frames are hidden."""
+    n, k = shape
+    out = np.zeros(shape, bool)
+    target = round(fraction * n)
+    for j in range(k):
+        for _ in range(10 * (n // max(length, 1) + 1)):
+            if out[:, j].sum() >= target:
+                break
+            start = int(rng.integers(0, max(n - length, 0) + 1))
+            out[start : start + length, j] = True
+    return out
 
 
 def score(
@@ -356,12 +375,14 @@ def evaluate_sequence(
     body_prior: BodyPrior | None = None,
     progress: Callable[[str], Callable[[int, int], None]] | None = None,
     cues: tuple[str, ...] = ("joints",),
+    drop_runs: float = 0.0,
 ) -> tuple[SequenceResult, TrackResult]:
     """Track one mocap sequence from its virtual 2D projections and measure the errors.
 
     ``cues`` are what the tracker sees: ``"joints"`` (the 2D joints of ``joints``, with
     ``noise_px`` and ``drop``), ``"silhouette"`` and ``"flow"`` (the sequence rendered through
     the protocol camera, :func:`render_images`; masks by background subtraction).
+    ``drop_runs`` (seconds) hides the dropped joints in runs of that length.
 
     ``skeleton``: ``"own"`` tracks with the sequence's own bone lengths; ``"model"`` with the
     model's mean skeleton scaled from the floor; ``"estimated"`` estimates the proportions
@@ -385,7 +406,7 @@ def evaluate_sequence(
     cues = tuple(cues)
     if not cues or any(c not in CUES for c in cues):
         raise ValueError(f"cues must be some of {', '.join(CUES)}, got {', '.join(cues) or 'none'}")
-    seq = synthetic_sequence(path, joints, noise_px, drop, seed, view, every, elevation)
+    seq = synthetic_sequence(path, joints, noise_px, drop, seed, view, every, elevation, drop_runs)
     images = render_images(seq, seed) if set(cues) - {"joints"} else None  # before the clock: not tracking
     own = seq.truth_canonical.skeleton
     opts = options or TrackerOptions()
