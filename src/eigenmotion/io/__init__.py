@@ -11,9 +11,13 @@ from .acclaim import find_asf, load_acclaim, read_amc, read_asf
 from .bvh import read_bvh, write_bvh
 from .camera_files import read_camera, read_cameras, write_camera, write_cameras
 from .cmu_mat import read_cmu_mat
+from .rig_files import read_easymocap, read_qualisys, read_rig
+from .rig_keypoints import RigKeypoints, combine_views, read_rig_keypoints
 
 __all__ = [
     "MOTION_SUFFIXES",
+    "RigKeypoints",
+    "combine_views",
     "find_asf",
     "load_motion",
     "read_amc",
@@ -22,6 +26,10 @@ __all__ = [
     "read_camera",
     "read_cameras",
     "read_cmu_mat",
+    "read_easymocap",
+    "read_qualisys",
+    "read_rig",
+    "read_rig_keypoints",
     "write_bvh",
     "write_camera",
     "write_cameras",

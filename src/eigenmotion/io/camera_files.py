@@ -20,7 +20,7 @@ def _camera(path, **kw) -> Camera:
     try:
         return Camera(**kw)
     except (ValueError, TypeError) as exc:
-        raise MotionFileError(f"impossible camera: {exc}", path) from exc
+        raise MotionFileError(f"camera {kw.get('name', 'cam')!r}: impossible camera: {exc}", path) from exc
 
 
 def _matrix(value, path, field: str, shape=None) -> np.ndarray:
@@ -67,7 +67,8 @@ def _from_opencv_fields(d: dict, path) -> Camera:
 
 
 def _parse_opencv_yaml(text: str, path) -> dict:
-    """The subset of OpenCV FileStorage YAML that calibration files use: scalars and matrices."""
+    """The subset of OpenCV FileStorage YAML that calibration files use: scalars, matrices and
+    sequences of strings (block ``- item`` lines or inline ``[a, b]``, e.g. EasyMocap's camera names)."""
     out: dict = {}
     lines = text.splitlines()
     i = 0
@@ -80,6 +81,18 @@ def _parse_opencv_yaml(text: str, path) -> dict:
         if not m:
             raise MotionFileError(f"cannot read {line.strip()!r}", path, i)
         key, rest = m.group(1), m.group(2).strip()
+        if rest.startswith("[") and rest.endswith("]"):  # an inline sequence
+            out[key] = [_yaml_string(v) for v in rest[1:-1].split(",") if v.strip()]
+            continue
+        following = next((ln.strip() for ln in lines[i:] if ln.strip()), "")
+        if rest == "" and following.startswith("-"):  # a block sequence (EasyMocap's camera names)
+            items = []
+            while i < len(lines) and (lines[i].strip().startswith("-") or not lines[i].strip()):
+                if lines[i].strip():
+                    items.append(_yaml_string(lines[i].split("#", 1)[0].strip()[1:]))
+                i += 1
+            out[key] = items
+            continue
         if rest.startswith("!!opencv-matrix") or rest == "":
             node: dict = {}
             while i < len(lines) and (lines[i].startswith(" ") or not lines[i].strip()):
@@ -105,11 +118,23 @@ def _parse_opencv_yaml(text: str, path) -> dict:
             except (KeyError, ValueError) as exc:
                 raise MotionFileError(f"matrix {key!r} is malformed ({exc})", path, i) from exc
         else:
-            try:
-                out[key] = float(rest) if re.match(r"^[-+0-9.eE]+$", rest) else rest.strip("\"'")
-            except ValueError:
-                out[key] = rest
+            out[key] = _yaml_scalar(rest)
     return out
+
+
+def _yaml_string(text: str) -> str:
+    return text.strip().strip("\"'")
+
+
+def _yaml_scalar(text: str) -> float | str:
+    """A number, or a string without its quotes."""
+    text = text.strip()
+    if re.match(r"^[-+0-9.eE]+$", text):
+        try:
+            return float(text)
+        except ValueError:
+            pass
+    return _yaml_string(text)
 
 
 def read_cameras(path: str | Path) -> list[Camera]:

@@ -8,7 +8,7 @@ from .options import RefineOptions, TrackerOptions
 from .priors import LinearPrior, PriorWeights, cadence, window_prior
 from .protocol import CompiledWindow, JointObservations, ObservationTerm, ProjectionArrays, SeenByCameras
 from .refine import BodyFit, fit_global, refine
-from .terms import Joint3DTerm, JointProjectionTerm
+from .terms import Joint3DTerm, JointProjectionTerm, MultiViewJointTerm
 from .trust import CALIBRATION, OutsideModel, TrustThresholds, outside_model
 from .window import Tracker, TrackResult
 
@@ -22,6 +22,7 @@ __all__ = [
     "LMOptions",
     "LMResult",
     "LinearPrior",
+    "MultiViewJointTerm",
     "ObservationTerm",
     "OutsideModel",
     "PriorWeights",

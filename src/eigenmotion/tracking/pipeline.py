@@ -14,6 +14,10 @@ what the user has, and says what it had to estimate:
 - the scale: from the person's height; else from the camera's height above the floor (a full
   camera, or a height the user gives), through the floor the tracked feet stand on; else the
   result is up to scale (the body at the prior's mean stature).
+
+:func:`track_calibrated` is the same path for observations that fix the scale themselves
+(several calibrated cameras): nothing about the cameras is estimated, and the person's
+height is estimated with the proportions when it is not given.
 """
 
 from __future__ import annotations
@@ -25,10 +29,11 @@ import numpy as np
 
 from ..cameras import Camera
 from ..models import MotionModel
-from ..shape import at_stature, stature
+from ..shape import MAX_STATURE_M, MIN_STATURE_M, at_stature, stature
 from ..shape.ground import camera_from_ground, ground_from_body, level_camera
 from ..skeleton import Skeleton
 from .options import TrackerOptions
+from .protocol import SeenByCameras
 from .refine import BodyFit, RefineOptions, refine
 from .window import Tracker, TrackResult
 
@@ -166,3 +171,60 @@ def track_observations(
         )
         notes.append(f"body proportions estimated from the observations, {how}")
     return TrackedSequence(result, cam, estimate_pose, estimating_body, up_to_scale, stature(result.skeleton), notes)
+
+
+FREE_STATURE_SD_M = 0.05  # how loosely an unknown stature keeps to its starting value when the cameras fix the scale
+
+
+def track_calibrated(
+    model: MotionModel,
+    terms: Sequence,
+    n_frames: int,
+    fps: float,
+    *,
+    skeleton: Skeleton | None = None,
+    body: BodyFit | None = None,
+    options: TrackerOptions = DEFAULT_OPTIONS,
+    refinement: RefineOptions | None = DEFAULT_REFINEMENT,
+    progress: Callable[[str], Callable[[int, int], None]] | None = None,
+) -> TrackedSequence:
+    """Track ``n_frames`` of observations that fix the scale themselves: several calibrated
+    cameras (:class:`~eigenmotion.tracking.terms.MultiViewJointTerm`), whose poses are known.
+
+    ``skeleton`` fixes the body. Otherwise ``body`` estimates its proportions (needs
+    ``refinement``): at ``body.height`` when given; without it the stature is estimated as
+    well, since the cameras see the person's size — the first pass starts at the prior's mean
+    stature and holds it only loosely (``FREE_STATURE_SD_M``), the second starts from the first
+    pass's body and stature. With neither, the model's mean skeleton is used (one pass).
+    """
+    if body is not None and refinement is None:
+        raise ValueError("estimating the body needs the whole-sequence refinement")
+    cameras = [cam for term in terms if isinstance(term, SeenByCameras) for cam in term.cameras]
+    if not cameras:
+        raise ValueError("tracking with calibrated cameras needs a term seen by cameras")
+    if skeleton is not None or body is None:
+        skel = skeleton or model.skeleton
+        result = _track(model, skel, terms, n_frames, fps, options, refinement, None, progress)
+        return TrackedSequence(result, cameras[0], stature=stature(result.skeleton))
+    known = body.height is not None
+    fit = body if known else replace(body, height=body.stature, sd_height=FREE_STATURE_SD_M)
+    first = _track(
+        model,
+        fit.prior.skeleton(fit.stature),
+        terms,
+        n_frames,
+        fps,
+        options,
+        refinement,
+        fit,
+        progress,
+        " (first pass)",
+    )
+    if not known:
+        fit = replace(fit, height=float(np.clip(stature(first.skeleton), MIN_STATURE_M, MAX_STATURE_M)))
+    result = _track(
+        model, first.skeleton, terms, n_frames, fps, options, refinement, fit, progress, activity=first.activity
+    )
+    how = "at the height given" if known else "its height too, from the cameras"
+    notes = [f"body proportions estimated from the observations, {how}: {stature(result.skeleton):.2f} m"]
+    return TrackedSequence(result, cameras[0], body_estimated=True, stature=stature(result.skeleton), notes=notes)
