@@ -15,15 +15,16 @@ import os
 import warnings
 import zipfile
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from eigenmotion.cli import main
-from eigenmotion.io import write_camera
+from eigenmotion.io import write_camera, write_cameras
 from eigenmotion.pipelines import learn
+from eigenmotion.rig import up_rotation
 from tests.conftest import DATA, bundled
 
 SEED = 20260101
@@ -38,13 +39,15 @@ class Inputs:
     keypoints: Path
     mocap: Path
     files: dict[str, Path]  # bad files by kind
+    rig: Path  # two cameras (side, front) in a Z-up world, with their keypoints below
+    rig_keypoints: tuple[Path, Path]
 
 
 @pytest.fixture(scope="module")
 def inputs(tmp_path_factory) -> Inputs:
     """A tiny walk model (2 bundled trials, 9 samples per cycle), a camera and 12 frames of
     COCO keypoints that track, and a zoo of bad files."""
-    from eigenmotion.evaluation.protocol import synthetic_sequence
+    from eigenmotion.evaluation.protocol import synthetic_sequence, virtual_camera
     from tests.test_cli import _write_coco
 
     root = tmp_path_factory.mktemp("fuzz_inputs")
@@ -55,6 +58,10 @@ def inputs(tmp_path_factory) -> Inputs:
     seq = synthetic_sequence(bundled("07_01"), every=8)
     write_camera(root / "cam.json", seq.camera)
     _write_coco(root / "kp.json", seq.camera.project(seq.truth[:12]))
+    rig_cams = z_up_rig(seq.camera, virtual_camera(seq.truth, "front"))
+    write_cameras(root / "rig.toml", rig_cams)
+    for cam in rig_cams:
+        _write_coco(root / f"kp_{cam.name}.json", cam.project(seq.truth[:12] @ up_rotation("z")))
     mocap = bundled("07_01")
     rng = np.random.default_rng(SEED)
     bad: dict[str, Path] = {}
@@ -90,7 +97,32 @@ def inputs(tmp_path_factory) -> Inputs:
     put("keys_list.json", "[1, 2, 3]")
     (root / "emptydir").mkdir()
     bad["emptydir"] = root / "emptydir"
-    return Inputs(root, model_path, root / "cam.json", root / "kp.json", mocap, bad)
+    # rigs and multi-camera keypoints that cannot be tracked
+    write_cameras(root / "rig_one.toml", rig_cams[:1])
+    bad["rig_one.toml"] = root / "rig_one.toml"
+    write_cameras(root / "rig_twice.toml", [rig_cams[0], replace(rig_cams[1], name="side")])
+    bad["rig_twice.toml"] = root / "rig_twice.toml"
+    k = rig_cams[1].K.copy()
+    k[0, 2] = 5 * rig_cams[1].width
+    write_cameras(root / "rig_centre.toml", [rig_cams[0], replace(rig_cams[1], K=k)])
+    bad["rig_centre.toml"] = root / "rig_centre.toml"
+    put("rig_broken.qca.txt", "<?xml version='1.0'?><calibration><cameras><camera serial='a'>")
+    put("rig_toml.toml", "[cam_0\nmatrix = 3\n")
+    _write_coco(root / "kp_front5.json", rig_cams[1].project(seq.truth[:5] @ up_rotation("z")))
+    bad["kp_front5.json"] = root / "kp_front5.json"
+    kp_b25 = [{"people": [{"pose_keypoints_2d": [300.0, 200.0, 0.9] * 25}]} for _ in range(12)]
+    put("kp_front_body25.json", json.dumps(kp_b25))
+    _write_coco(root / "kp_far.json", rig_cams[1].project(seq.truth[:12] @ up_rotation("z")) * 40)
+    bad["kp_far.json"] = root / "kp_far.json"
+    rig_kp = (root / "kp_side.json", root / "kp_front.json")
+    return Inputs(root, model_path, root / "cam.json", root / "kp.json", mocap, bad, root / "rig.toml", rig_kp)
+
+
+def z_up_rig(*cameras):
+    """The protocol's Y-up cameras as a rig in a Z-up world (the same images), named side, front, ..."""
+    names = ["side", "front", "diagonal", "back"]
+    r_track_world = up_rotation("z")
+    return [replace(c, R_cam_world=c.R_cam_world @ r_track_world, name=n) for c, n in zip(cameras, names, strict=False)]
 
 
 def _tree(folder: Path) -> dict[str, bytes]:
@@ -140,6 +172,9 @@ def _fill(template: list[str], inp: Inputs, out: Path) -> list[str]:
         "{kp}": str(inp.keypoints),
         "{mocap}": str(inp.mocap),
         "{mocap2}": str(bundled("08_01")),
+        "{rig}": str(inp.rig),
+        "{kpa}": str(inp.rig_keypoints[0]),
+        "{kpb}": str(inp.rig_keypoints[1]),
         "{out}": str(out),
     }
     filled = []
@@ -157,6 +192,10 @@ GOOD = {
     "sample": ["sample", "{model}", "-o", "{out}/s.bvh"],
     "report": ["report", "{model}", "-o", "{out}/fig"],
     "track": ["track", "{model}", "--keypoints", "{kp}", "--camera", "{cam}", "-o", "{out}/t", "--online"],
+    "track_rig": [
+        *("track", "{model}", "--rig", "{rig}", "--up", "z"),
+        *("--keypoints", "{kpa}", "{kpb}", "-o", "{out}/t", "--online"),
+    ],
     "evaluate": ["evaluate", "{model}", "{mocap}", "--json", "{out}/e.json", "--online", "--every", "8"],
     "recognise": ["recognise", "{model}", "{mocap}", "--json", "{out}/r.json"],
     "bench": ["bench", "{mocap}", "--model", "{model}", "--json", "{out}/b.json", "--every", "8"],
@@ -170,12 +209,12 @@ BAD_NUMBERS = [
     ("--components", ["learn"], ["0", "-1", "2.5", "x"]),
     ("--samples", ["learn"], ["0", "3", "-9", "x"]),
     ("--cycles", ["sample"], ["0", "-2", "x", "1.5"]),
-    ("--fps", ["sample", "track"], ["0", "-30", "nan", "inf", "x"]),
+    ("--fps", ["sample", "track", "track_rig"], ["0", "-30", "nan", "inf", "x"]),
     ("--scale", ["sample"], ["-1", "nan", "x"]),
     ("--seed", ["sample", "evaluate", "bench"], ["x", "1.5"]),
-    ("--height", ["track"], ["-1", "0", "175", "nan", "x"]),
-    ("--robust", ["track"], ["0", "-3", "nan"]),
-    ("--window", ["track", "evaluate", "bench"], POSITIVE_INT),
+    ("--height", ["track", "track_rig"], ["-1", "0", "175", "nan", "x"]),
+    ("--robust", ["track", "track_rig"], ["0", "-3", "nan"]),
+    ("--window", ["track", "track_rig", "evaluate", "bench"], POSITIVE_INT),
     ("--weights", ["track", "evaluate"], ["0", "-1", "inf"]),
     ("--components", ["track", "evaluate"], ["-1", "x"]),
     ("--every", ["evaluate", "recognise", "bench", "demo"], POSITIVE_INT),
@@ -186,6 +225,7 @@ BAD_NUMBERS = [
     ("--annealed-particles", ["bench"], ["0"]),
     ("--camera-height", ["track"], ["0", "-1", "nan", "x"]),
     ("--image-size", ["track"], ["640", "0x480", "axb", "-640x480"]),
+    ("--up", ["track_rig"], ["up", "w", "+z", ""]),
     ("--focal-scale", ["evaluate"], ["0", "-1", "nan"]),
 ]
 
@@ -254,6 +294,7 @@ def _bad_file_cases(inp: Inputs) -> list[tuple[str, list[str], str]]:
     cases.append(("track", [*GOOD["track"], "--video", str(f["junk.txt"])], "junk.txt"))
     cases.append(("track", [*GOOD["track"], "--video", str(inp.root / "none.mp4")], "none.mp4"))
     cases.append(("track", [*GOOD["track"], "--video", str(f["junk.txt"]), "--frames", str(f["emptydir"])], "--frames"))
+    cases += _bad_rig_cases(inp)
     cases.append(("demo", [*GOOD["demo"], "--trial", "35_02"], "--trial"))  # not bundled
     cases.append(("demo", [*GOOD["demo"], "--trial", "64_02"], "--trial"))  # a golf swing
     cases.append(("demo", [*GOOD["demo"], "--trial", "07_01"], "--trial"))  # a training walk
@@ -266,6 +307,41 @@ def _bad_file_cases(inp: Inputs) -> list[tuple[str, list[str], str]]:
             "--components",
         )
     )
+    return cases
+
+
+def _bad_rig_cases(inp: Inputs) -> list[tuple[str, list[str], str]]:
+    """``track --rig``: bad rigs, keypoints that do not fit the rig, and options that do not fit together."""
+    f = inp.files
+    good = GOOD["track_rig"]
+
+    def with_rig(name: str) -> list[str]:
+        return [str(f[name]) if a == "{rig}" else a for a in good]
+
+    def with_kp(b: str) -> list[str]:
+        return [str(b) if a == "{kpb}" else a for a in good]
+
+    cases = [("track", with_rig(n), n) for n in ("rig_one.toml", "rig_twice.toml", "rig_centre.toml")]
+    cases += [("track", with_rig(n), n) for n in ("rig_broken.qca.txt", "rig_toml.toml", "junk.txt", "emptydir")]
+    cases.append(("track", [str(inp.root / "norig.qca.txt") if a == "{rig}" else a for a in good], "norig.qca.txt"))
+    cases += [("track", with_kp(f[n]), n) for n in ("kp_front5.json", "kp_front_body25.json", "kp_far.json")]
+    cases += [("track", with_kp(f[n]), n) for n in ("kp_notjson.json", "kp_empty.json", "emptydir")]
+    cases.append(("track", with_kp(str(inp.root / "nokp.json")), "nokp.json"))
+    one = [a for a in good if a != "{kpb}"]
+    cases.append(("track", one, "--keypoints"))  # one source for two cameras
+    cases.append(("track", [*good[:-3], "{kpa}", "-o", "{out}/t", "--online"], "--keypoints"))  # three sources
+    i = good.index("{kpa}")
+    named = [*good[:i], "side={kpa}", "top={kpb}", *good[i + 2 :]]
+    cases.append(("track", named, "top"))  # no camera of that name
+    cases.append(("track", [*good[:i], "side={kpa}", "side={kpb}", *good[i + 2 :]], "side"))  # one camera twice
+    cases.append(("track", [*good[:i], "side={kpa}", *good[i + 2 :]], "--keypoints"))  # one camera is not a rig
+    cases.append(("track", [*good[:i], "side={kpa}", "{kpb}", *good[i + 2 :]], "NAME=PATH"))  # mixed
+    for option in (["--camera", "{cam}"], ["--image-size", "640x480"], ["--estimate-camera"], ["--frames", "{out}"]):
+        cases.append(("track", [*good, *option], option[0]))
+    cases.append(("track", [a for a in good if a not in ("--keypoints", "{kpa}", "{kpb}")], "--keypoints"))
+    cases.append(("track", [*GOOD["track"], "--up", "z"], "--up"))  # a rig's option without a rig
+    cases.append(("track", [*GOOD["track"][:4], "{kpa}", *GOOD["track"][4:]], "--rig"))  # two sources, no rig
+    cases.append(("track", [*good, "--up", "x"], "--up"))  # the wrong up axis: the person lies down
     return cases
 
 
@@ -325,6 +401,10 @@ def _bad_output_cases(inp: Inputs, out: Path) -> list[tuple[list[str], str]]:
         cases.append(([*track[: i + 1], bad, *track[i + 2 :]], "-o"))
     (out / "t.json").mkdir()  # one of track's outputs is in the way
     cases.append((track, "t.json"))
+    cases.append((_fill(GOOD["track_rig"], inp, out), "t.json"))
+    (out / "r_overlay_front.png").mkdir()
+    rig = _fill(GOOD["track_rig"], inp, out)
+    cases.append(([*rig[: rig.index("-o") + 1], str(out / "r"), *rig[rig.index("-o") + 2 :], "--overlay"], "front"))
     cases.append(([*track, "--frames", str(inp.root), "--overlay"], "frames"))  # no images in that folder
     # an output that is one of the command's inputs
     cases.append((["sample", str(inp.model), "-o", str(inp.model)], "-o"))
@@ -398,6 +478,8 @@ def _interruptions(inp: Inputs):
         ("track", [*track_all[:-2], "--overlay"], (pipeline, "refine"), lambda real: _interrupt, ["t.bvh", "t.json"]),
         ("track", track_all, (viz, "overlay_strip"), lambda real: _interrupt, ["t.bvh", "t.npz", "t.json"]),
         ("track", track_all, (c.np, "savez"), _after, ["t.npz"]),
+        ("track", GOOD["track_rig"], (Tracker, "track"), lambda real: _interrupt, ["t.bvh"]),
+        ("track", [*GOOD["track_rig"], "--overlay"], (viz, "overlay_strip"), _after, ["t.bvh", "t_overlay_side.png"]),
         (
             "evaluate",
             [*GOOD["evaluate"], "--output", "{out}/npz"],
@@ -508,6 +590,38 @@ def test_good_calls_write_exactly_the_paths_given(inputs, tmp_path, capsys, monk
     leftovers = [p for p in out.rglob("*") if ".partial" in p.name or ".previous" in p.name]
     assert not leftovers
     OUTCOMES["good call, exit 0"] += 3
+
+
+def test_a_rig_track_writes_the_rigs_world(inputs, tmp_path, capsys):
+    """Two cameras of a Z-up rig: the joints come back in that world, one overlay per camera,
+    and NAME=PATH in any order is the rig's order."""
+    from eigenmotion.evaluation.protocol import synthetic_sequence
+
+    out = tmp_path / "rig" / "walk"
+    argv = [*_fill(GOOD["track_rig"], inputs, tmp_path), "--overlay"]
+    argv[argv.index("-o") + 1] = str(out)
+    assert main(argv) == 0
+    reported = capsys.readouterr().out
+    for suffix in (".bvh", ".npz", ".json", "_overlay_side.png", "_overlay_front.png"):
+        assert f"wrote {out}{suffix}" in reported
+    summary = json.loads(out.with_suffix(".json").read_text())
+    assert summary["rig"]["up"] == "z" and [c["name"] for c in summary["cameras"]] == ["side", "front"]
+    truth = synthetic_sequence(bundled("07_01"), every=8).truth[:12] @ up_rotation("z")  # the rig's world
+    joints = np.array(summary["joints3d"])
+    assert np.linalg.norm(joints - truth, axis=-1).mean() < 0.08  # the tiny model, online
+    assert np.median(joints[..., 2]) > 0.5  # z is up
+    world = np.array(summary["rig"]["world_from_tracking"])
+    np.testing.assert_allclose(np.load(out.with_suffix(".npz"))["joints3d"], joints, atol=1e-5)
+    g = np.array(summary["g"])  # the root in the tracker's world, y up
+    np.testing.assert_allclose(g[:, :3] @ world[:3, :3].T + world[:3, 3], joints[:, 0], atol=1e-4)
+    assert max(summary["reprojection_px"].values()) < 10.0
+    i = argv.index("--keypoints")
+    named = [*argv[: i + 1], f"front={argv[i + 2]}", f"side={argv[i + 1]}", *argv[i + 3 :]]
+    named[named.index("-o") + 1] = str(out) + "2"
+    assert main(named) == 0
+    again = json.loads(Path(str(out) + "2.json").read_text())
+    np.testing.assert_allclose(again["joints3d"], summary["joints3d"], atol=1e-9)
+    OUTCOMES["good call, exit 0"] += 2
 
 
 def test_version(capsys):

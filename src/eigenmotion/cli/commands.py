@@ -408,6 +408,11 @@ def _track(args) -> int:
     from ..tracking import BodyFit, JointProjectionTerm, Tracker
     from ..tracking.pipeline import track_observations
 
+    if args.rig:
+        from .track_rig import track_rig
+
+        return track_rig(args)
+    args.keypoints = _one_camera_keypoints(args)
     if args.frames and args.video:
         raise UsageError("give the video's frames either as --frames DIR or as --video FILE, not both")
     if args.overlay or args.frames or args.video:
@@ -618,10 +623,37 @@ def _flagged_spans(flags, limit: int = 5) -> str:
     return "frames " + ", ".join(spans[:limit]) + (", ..." if len(spans) > limit else "")
 
 
+def _one_camera_keypoints(args) -> str | None:
+    """The one keypoint source of a track without --rig."""
+    if args.up:
+        raise UsageError("--up is the world's up axis of a --rig")
+    if args.keypoints and len(args.keypoints) > 1:
+        raise UsageError(
+            f"--keypoints: {len(args.keypoints)} keypoint sources; several cameras need --rig RIG (one source per camera)"
+        )
+    return args.keypoints[0] if args.keypoints else None
+
+
 def register_track(sub) -> None:
+    from ..rig import UP_AXES
+
     p = sub.add_parser("track", help="track 2D keypoints (COCO-17, OpenPose BODY_25, MediaPipe-33) in 3D")
     p.add_argument("model")
-    p.add_argument("--keypoints", help="keypoint JSON (or folder of OpenPose JSON); default: detect on --video")
+    p.add_argument(
+        "--keypoints",
+        nargs="+",
+        metavar="KP",
+        help="keypoint JSON (or folder of OpenPose JSON); default: detect on --video. With --rig one per "
+        "camera, in the rig's order, or NAME=PATH",
+    )
+    p.add_argument(
+        "--rig",
+        help="calibrated cameras seeing the person (Qualisys .qca.txt, EasyMocap intri.yml/extri.yml or their "
+        "folder, aniposelib/Pose2Sim .toml, .json list of cameras); outputs in the rig's world",
+    )
+    p.add_argument(
+        "--up", choices=UP_AXES, help="the rig world's up axis (default: z for Qualisys, else read off the cameras)"
+    )
     p.add_argument(
         "--camera",
         help="camera file (.json, OpenCV .yml, .toml rig); with only K (no R, t) its pose is "
@@ -661,7 +693,9 @@ def register_track(sub) -> None:
     p.add_argument(
         "--robust", type=checks.positive_float, default=None, metavar="PX", help="Huber loss threshold (pixels)"
     )
-    p.add_argument("--overlay", action="store_true", help="also write an overlay strip PNG (needs the 'viz' extra)")
+    p.add_argument(
+        "--overlay", action="store_true", help="also write an overlay strip PNG, one per camera (needs the 'viz' extra)"
+    )
     p.add_argument("--frames", help="folder of the video's frames (.png/.jpg): overlay drawn on them, one PNG each")
     p.add_argument(
         "--video",

@@ -84,9 +84,10 @@ def combine_views(views: Mapping[str, Keypoints2D], paths: Mapping[str, str | Pa
     for n in names:
         extra = views[n].points[n_frames:]
         if len(extra) and np.isfinite(extra).all(-1).any():
+            other = f" ({where[shortest]})" if shortest in where else ""
             raise MotionFileError(
-                f"camera {n!r}: {counts[n]} frames, camera {shortest!r} {n_frames}; the cameras must hold "
-                "the same frames (only frames without any detection may trail)",
+                f"camera {n!r}: {counts[n]} frames, camera {shortest!r}{other} {n_frames}; the cameras must "
+                "hold the same frames (only frames without any detection may trail)",
                 where.get(n),
             )
         if len(extra):
