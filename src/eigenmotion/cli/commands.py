@@ -652,7 +652,9 @@ def register_track(sub) -> None:
         "folder, aniposelib/Pose2Sim .toml, .json list of cameras); outputs in the rig's world",
     )
     p.add_argument(
-        "--up", choices=UP_AXES, help="the rig world's up axis (default: z for Qualisys, else read off the cameras)"
+        "--up",
+        choices=UP_AXES,
+        help="the rig world's up axis (default: z for Qualisys, else read off the cameras); a negative axis as --up=-z",
     )
     p.add_argument(
         "--camera",
