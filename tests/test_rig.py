@@ -130,14 +130,10 @@ def test_qualisys_reader_converts_the_conventions():
     assert uv[1, 1] < uv[0, 1]
 
 
-def test_qualisys_video_resolution_scales_the_image():
-    text = QCA.read_text().replace('serial="cam_A"', 'serial="cam_A" video_resolution="720p"')
-    p = QCA.parent / "scaled.qca.txt"
-    try:
-        p.write_text(text)
-        a, b = read_rig(p).cameras[0], read_rig(QCA).cameras[0]
-    finally:
-        p.unlink()
+def test_qualisys_video_resolution_scales_the_image(tmp_path):
+    p = tmp_path / "scaled.qca.txt"
+    p.write_text(QCA.read_text().replace('serial="cam_A"', 'serial="cam_A" video_resolution="720p"'))
+    a, b = read_rig(p).cameras[0], read_rig(QCA).cameras[0]
     np.testing.assert_allclose(a.K[:2], b.K[:2] * 720 / 1080)
     assert (a.width, a.height) == (round(1280 * 2 / 3), 480)
 
@@ -313,7 +309,7 @@ def test_trailing_frames_without_detection_are_left_out():
 
 
 def test_views_that_disagree_are_refused_naming_the_camera():
-    with pytest.raises(MotionFileError, match=r"b\.json: camera 'b': 12 frames, camera 'a' 10"):
+    with pytest.raises(MotionFileError, match=r"b\.json: camera 'b': 12 frames, camera 'a' \(a\.json\) 10"):
         combine_views({"a": _kp(10), "b": _kp(12)}, {"a": "a.json", "b": "b.json"})
     other = _kp(10)
     other = Keypoints2D(other.points, other.confidence, other.joints + 1, "body25", [])
