@@ -17,7 +17,7 @@ from .protocol import (
     UsesEstimate,
 )
 from .refine import BodyFit, fit_global, refine
-from .terms import Joint3DTerm, JointProjectionTerm
+from .terms import Joint3DTerm, JointProjectionTerm, MultiViewJointTerm
 from .trust import CALIBRATION, OutsideModel, TrustThresholds, outside_model
 from .window import Tracker, TrackResult
 
@@ -33,6 +33,7 @@ __all__ = [
     "LMResult",
     "LinearPrior",
     "Locates",
+    "MultiViewJointTerm",
     "ObservationTerm",
     "OutsideModel",
     "PriorWeights",
