@@ -569,22 +569,9 @@ def _track(args) -> int:
                 "offsets": result.skeleton.offsets.round(5).tolist(),
             },
             "notes": notes,
-            "alpha": result.alpha.tolist(),
-            "mu": result.mu.tolist(),
-            "g": result.g.tolist(),
-            "joints3d": result.joints3d.round(5).tolist(),
-            "cost": result.cost.tolist(),
-            "outside_model": outside.outside_model.tolist(),
-            "outside_model_fraction": outside.outside_model_fraction,
+            **per_frame_summary(result, result.joints3d, outside),
         }
-        for note in notes:
-            print(f"note: {note}", file=sys.stderr)
-        if outside.outside_model_fraction > OUTSIDE_WARNING:
-            print(
-                f"warning: {100 * outside.outside_model_fraction:.0f} % of the frames look outside the "
-                f"{model.activity} model ({_flagged_spans(outside.outside_model)}); do not trust the result there",
-                file=sys.stderr,
-            )
+        tell_the_user(notes, model, outside)
         if "+" in model.activity:  # a multi-activity model: which activity, frame by frame
             segments = segment_labels(StyleClassifier.from_model(model, by="activity"), result.alpha, fps)
             summary["activity_segments"] = [{"activity": g.label, "start": g.start, "end": g.end} for g in segments]
@@ -634,6 +621,31 @@ def _track(args) -> int:
     )
     print("\n".join(describe(written)))
     return 0
+
+
+def per_frame_summary(result, joints3d, outside) -> dict:
+    """The per-frame part of a track's JSON summary (``joints3d`` in the world the user reads)."""
+    return {
+        "alpha": result.alpha.tolist(),
+        "mu": result.mu.tolist(),
+        "g": result.g.tolist(),
+        "joints3d": np.asarray(joints3d).round(5).tolist(),
+        "cost": result.cost.tolist(),
+        "outside_model": outside.outside_model.tolist(),
+        "outside_model_fraction": outside.outside_model_fraction,
+    }
+
+
+def tell_the_user(notes: list[str], model, outside) -> None:
+    """What was estimated, on stderr, and a warning when much of the result is outside the model."""
+    for note in notes:
+        print(f"note: {note}", file=sys.stderr)
+    if outside.outside_model_fraction > OUTSIDE_WARNING:
+        print(
+            f"warning: {100 * outside.outside_model_fraction:.0f} % of the frames look outside the "
+            f"{model.activity} model ({_flagged_spans(outside.outside_model)}); do not trust the result there",
+            file=sys.stderr,
+        )
 
 
 def _flagged_spans(flags, limit: int = 5) -> str:

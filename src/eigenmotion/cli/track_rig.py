@@ -88,12 +88,12 @@ def track_rig(args) -> int:
     from ..tracking import BodyFit, Tracker, outside_model
     from ..tracking.pipeline import track_calibrated
     from .commands import (
-        OUTSIDE_WARNING,
         TRACK_SUFFIXES,
-        _flagged_spans,
         _progress,
         _refinement,
         _tracker_options,
+        per_frame_summary,
+        tell_the_user,
         track_prefix,
     )
 
@@ -204,22 +204,9 @@ def track_rig(args) -> int:
                 "offsets": result.skeleton.offsets.round(5).tolist(),
             },
             "notes": notes,
-            "alpha": result.alpha.tolist(),
-            "mu": result.mu.tolist(),
-            "g": result.g.tolist(),
-            "joints3d": joints_world.round(5).tolist(),
-            "cost": result.cost.tolist(),
-            "outside_model": outside.outside_model.tolist(),
-            "outside_model_fraction": outside.outside_model_fraction,
+            **per_frame_summary(result, joints_world, outside),
         }
-        for note in notes:
-            print(f"note: {note}", file=sys.stderr)
-        if outside.outside_model_fraction > OUTSIDE_WARNING:
-            print(
-                f"warning: {100 * outside.outside_model_fraction:.0f} % of the frames look outside the "
-                f"{model.activity} model ({_flagged_spans(outside.outside_model)}); do not trust the result there",
-                file=sys.stderr,
-            )
+        tell_the_user(notes, model, outside)
         json_out.write_text(json.dumps(summary))
         if strips:
             from ..viz.report import overlay_strip
