@@ -88,8 +88,14 @@ class FlowCorrespondences:
 
     def subset(self, frames: NDArray) -> FlowCorrespondences:
         rows = self._rows(np.asarray(frames))
-        return replace(self, frames=np.arange(len(rows)), parts=self.parts[rows], sphere=self.sphere[rows],
-                       target=self.target[rows], valid=self.valid[rows])  # fmt: skip
+        return replace(
+            self,
+            frames=np.arange(len(rows)),
+            parts=self.parts[rows],
+            sphere=self.sphere[rows],
+            target=self.target[rows],
+            valid=self.valid[rows],
+        )
 
     @property
     def cameras(self) -> tuple[Camera, ...]:
