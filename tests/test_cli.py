@@ -435,3 +435,46 @@ def test_evaluate_from_rendered_silhouettes(model_file, tmp_path):
     assert seq["inputs"]["cues"] == ["joints", "silhouette"]
     # measured: 23.1 mm; the same input without the silhouette: 29.6 mm
     assert res["mean_3d_mm"] < 27
+
+
+def test_track_with_masks_or_a_background(model_file, tmp_path, capsys):
+    """``track`` reads the silhouettes of rendered frames: mask images, or the frames and the
+    empty background; a mask of the wrong size is one clear error."""
+    from eigenmotion.evaluation.protocol import procrustes_aligned
+
+    render = tmp_path / "r"
+    assert main(["render", str(bundled("07_01")), "-o", str(render), "--frames", "0:160", "--every", "8"]) == 0
+    truth = np.load(render / "truth.npz")
+    noisy = truth["joints2d"] + np.random.default_rng(0).normal(size=truth["joints2d"].shape) * 3.0
+    _write_coco(tmp_path / "kp.json", noisy)
+    base = [
+        "track",
+        str(model_file),
+        "--keypoints",
+        str(tmp_path / "kp.json"),
+        "--camera",
+        str(render / "camera.json"),
+        "--fps",
+        "15",
+        "--height",
+        "1.7",
+    ]
+    for name, extra in (
+        ("masks", ["--masks", str(render / "masks")]),
+        ("subtracted", ["--background", str(render / "background.png"), "--frames", str(render / "frames")]),
+    ):
+        assert main([*base, "-o", str(tmp_path / name / "walk"), *extra]) == 0
+        est = np.array(json.loads((tmp_path / name / "walk.json").read_text())["joints3d"])
+        pa = np.linalg.norm(procrustes_aligned(est, truth["joints3d"]) - truth["joints3d"], axis=-1).mean()
+        # measured at 30 fps (40 frames): Procrustes-aligned 8.0 mm with the masks, 8.1 subtracted, 8.7 joints only
+        assert pa < 0.015, (name, pa)
+    (tmp_path / "small").mkdir()
+    from eigenmotion.io.images import write_png
+
+    for k in range(20):
+        write_png(tmp_path / "small" / f"{k:06d}.png", np.zeros((100, 100), np.uint8))
+    capsys.readouterr()
+    assert main([*base, "-o", str(tmp_path / "bad" / "walk"), "--masks", str(tmp_path / "small")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "100x100 mask for a 640x480 camera" in err[0]
+    assert not (tmp_path / "bad").exists()

@@ -232,6 +232,8 @@ BAD_NUMBERS = [
     ("--layers", ["bench"], ["0", "x"]),
     ("--annealed-particles", ["bench"], ["0"]),
     ("--camera-height", ["track"], ["0", "-1", "nan", "x"]),
+    ("--masks", ["track"], ["/nonexistent-masks", "."]),
+    ("--background", ["track"], ["/nonexistent.png"]),
     ("--image-size", ["track"], ["640", "0x480", "axb", "-640x480"]),
     ("--up", ["track_rig"], ["up", "w", "+z", ""]),
     ("--focal-scale", ["evaluate"], ["0", "-1", "nan"]),

@@ -26,6 +26,7 @@ from .detect import keypoints_for_track, register_detect
 from .outputs import Outputs, describe
 from .progress import bar as _progress
 from .render import register_render
+from .track_images import read_masks
 
 OUTSIDE_WARNING = 0.2  # track warns when more than this fraction of the frames is outside the model
 
@@ -435,6 +436,10 @@ def _track(args) -> int:
     args.keypoints = _one_camera_keypoints(args)
     if args.frames and args.video:
         raise UsageError("give the video's frames either as --frames DIR or as --video FILE, not both")
+    if args.masks and args.background:
+        raise UsageError("give the masks either as --masks DIR or by --background IMG, not both")
+    if args.masks or args.background:
+        checks.require("PIL", "reading images (--masks, --background)")
     if args.overlay or args.frames or args.video:
         checks.require("matplotlib", "drawing the overlay (--overlay, --frames, --video)")
     if args.video:
@@ -461,7 +466,7 @@ def _track(args) -> int:
     cam, notes = _camera_for(args, image_size)
     estimate_pose = args.estimate_camera or not cam.posed
     prefix = track_prefix(args.output)
-    with Outputs(inputs=[args.model, args.camera, args.keypoints, args.video]) as out:
+    with Outputs(inputs=[args.model, args.camera, args.keypoints, args.video, args.masks, args.background]) as out:
         option = "-o/--output"
         bvh_out, npz_out, json_out = (out.file(f"{prefix}{suffix}", option) for suffix in TRACK_SUFFIXES)
         draw = args.overlay or args.frames or args.video
@@ -507,8 +512,24 @@ def _track(args) -> int:
         else:
             body = BodyFit(BodyPrior.bundled(), args.height)
 
+        masks = read_masks(args, len(kp.points), (cam.width, cam.height))
+        silhouettes = None
+        if masks is not None:
+            from ..body import BodyVolume
+            from ..tracking.terms.silhouette import MaskData, SilhouetteTerm
+
+            start = skeleton if skeleton is not None else body.prior.skeleton(body.stature) if body else model.skeleton
+            mask_data, volume = MaskData(masks), BodyVolume.from_skeleton(start)
+            empty = int((~mask_data._frame_ok).sum())
+            if empty:
+                notes.append(f"{empty} frames with an empty or full mask carry no silhouette")
+
+            def silhouettes(camera: Camera) -> SilhouetteTerm:
+                return SilhouetteTerm(camera, mask_data, volume)
+
         def terms(camera: Camera) -> list:
-            return [JointProjectionTerm(camera, kp.points, kp.joints, kp.confidence, huber_px=args.robust)]
+            joints = [JointProjectionTerm(camera, kp.points, kp.joints, kp.confidence, huber_px=args.robust)]
+            return joints + ([silhouettes(camera)] if silhouettes is not None else [])
 
         tracked = track_observations(
             model,
@@ -731,6 +752,16 @@ def register_track(sub) -> None:
         "--overlay", action="store_true", help="also write an overlay strip PNG, one per camera (needs the 'viz' extra)"
     )
     p.add_argument("--frames", help="folder of the video's frames (.png/.jpg): overlay drawn on them, one PNG each")
+    p.add_argument(
+        "--masks",
+        metavar="DIR",
+        help="folder of foreground masks (.png, one per frame, the person bright): silhouettes tracked too",
+    )
+    p.add_argument(
+        "--background",
+        metavar="IMG",
+        help="an image of the empty scene: masks by background subtraction from --frames or --video, tracked too",
+    )
     p.add_argument(
         "--video",
         help="the video file (.mp4, .avi, ...): overlay drawn on its frames, written as a video "
