@@ -215,7 +215,8 @@ class SilhouetteTerm:
             cam.K,
             cam.R_cam_world,
             cam.t_cam_world,
-            np.ascontiguousarray(self._outside[frames]),
+            self._outside,  # every frame's (no copy), indexed in the kernel
+            np.ascontiguousarray(frames, dtype=np.int64),
             np.ascontiguousarray(self._frame_ok[frames]),
             float(np.sqrt(self.weight)),
             float(np.sqrt(self.weight_outside)),
@@ -247,7 +248,7 @@ class SilhouetteTerm:
         unit = self._rim_points  # (K, R, 3) in each ellipsoid's axes
         pts = placed.centres[:, :, None] + np.einsum("fkac,krc->fkra", placed.axes, unit)
         uv, duv, _ = self.camera.project_with_jacobian(pts.reshape(f, -1, 3), jacobian=want)
-        val, grad = _bilinear(self._outside[frames], uv)
+        val, grad = _bilinear(self._outside, np.asarray(frames), uv)
         so = np.sqrt(self.weight_outside) * self._frame_ok[frames][:, None]
         r_out = val * so
         r = np.concatenate([r_los, r_out], axis=1)
@@ -292,17 +293,17 @@ class SilhouetteTerm:
         return cam.center_world + along * ray
 
 
-def _bilinear(images: NDArray, uv: NDArray) -> tuple[NDArray, NDArray]:
-    """Values (F, n) and gradients (F, n, 2) (d / d u, d / d v) of images (F, H, W) at pixel
-    positions uv (F, n, 2) (pixel centres at integer + 0.5), clamped to the image."""
-    f, h, w = images.shape
+def _bilinear(images: NDArray, frames: NDArray, uv: NDArray) -> tuple[NDArray, NDArray]:
+    """Values (F, n) and gradients (F, n, 2) (d / d u, d / d v) of ``images[frames]`` ((T, H, W),
+    read in place) at pixel positions uv (F, n, 2) (pixel centres at integer + 0.5), clamped."""
+    _, h, w = images.shape
     x = np.clip(uv[..., 0] - 0.5, 0.0, w - 1.000001)
     y = np.clip(uv[..., 1] - 0.5, 0.0, h - 1.000001)
     inside_u = (uv[..., 0] - 0.5 > 0) & (uv[..., 0] - 0.5 < w - 1)
     inside_v = (uv[..., 1] - 0.5 > 0) & (uv[..., 1] - 0.5 < h - 1)
     x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
     ax, ay = x - x0, y - y0
-    t = np.arange(f)[:, None]
+    t = frames[:, None]
     i00, i01 = images[t, y0, x0], images[t, y0, x0 + 1]
     i10, i11 = images[t, y0 + 1, x0], images[t, y0 + 1, x0 + 1]
     top = i00 + ax * (i01 - i00)

@@ -27,6 +27,7 @@ def silhouette_kernel(
     rot,
     trans,
     outside,
+    image_of,
     frame_ok,
     sw_los,
     sw_out,
@@ -39,7 +40,7 @@ def silhouette_kernel(
     n_samples = rays.shape[1]
     n_rim = rim.shape[1]
     n_par = d_centres.shape[3] if want_jac else 0
-    height, width = outside.shape[1], outside.shape[2]
+    height, width = outside.shape[1], outside.shape[2]  # outside: every frame's; image_of[f]: frame f's
     fx, fy, cx, cy = kmat[0, 0], kmat[1, 1], kmat[0, 2], kmat[1, 2]
     y0 = np.empty(3)
     e = np.empty(3)
@@ -155,10 +156,11 @@ def silhouette_kernel(
                 yy0 = int(np.floor(ys))
                 ax = xs - x0
                 ay = ys - yy0
-                i00 = outside[f, yy0, x0]
-                i01 = outside[f, yy0, x0 + 1]
-                i10 = outside[f, yy0 + 1, x0]
-                i11 = outside[f, yy0 + 1, x0 + 1]
+                im = image_of[f]
+                i00 = outside[im, yy0, x0]
+                i01 = outside[im, yy0, x0 + 1]
+                i10 = outside[im, yy0 + 1, x0]
+                i11 = outside[im, yy0 + 1, x0 + 1]
                 top = i00 + ax * (i01 - i00)
                 bottom = i10 + ax * (i11 - i10)
                 scale = sw_out if frame_ok[f] else 0.0
