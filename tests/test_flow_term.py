@@ -9,7 +9,6 @@ from eigenmotion.body import BodyVolume
 from eigenmotion.kinematics import pose_body
 from eigenmotion.tracking import JointProjectionTerm, Tracker, TrackerOptions, UsesEstimate
 from eigenmotion.tracking.terms.flow import FlowTerm
-from eigenmotion.tracking.terms.silhouette import pixel_rays
 from tests.test_silhouette import _camera, _walk
 from tests.test_tracking import toy_model
 
@@ -18,7 +17,7 @@ def render_textured(cam, volume, skel, g, angles, seed=0):
     """Frames whose body texture is fixed in each ellipsoid's own coordinates, over a fixed
     textured background; and the masks."""
     vs, us = np.mgrid[0 : cam.height, 0 : cam.width]
-    rays = pixel_rays(cam, np.column_stack([us.ravel() + 0.5, vs.ravel() + 0.5]))
+    rays = cam.world_rays(np.column_stack([us.ravel() + 0.5, vs.ravel() + 0.5]))
     placed = volume.place(pose_body(skel, g[:, :3], g[:, 3:], angles))
     n = len(g)
     origins = np.broadcast_to(cam.center_world, (n, len(rays), 3))

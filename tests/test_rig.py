@@ -17,7 +17,7 @@ from eigenmotion.io import combine_views, read_cameras, read_rig, read_rig_keypo
 from eigenmotion.io.camera_files import _parse_opencv_yaml
 from eigenmotion.io.keypoints import Keypoints2D
 from eigenmotion.rig import UP_AXES, Rig, image_up_axis, up_rotation
-from eigenmotion.triangulation import normalised, reprojection_errors, triangulate
+from eigenmotion.triangulation import reprojection_errors, triangulate
 from tests.conftest import DATA
 
 REALDATA = Path(__file__).resolve().parents[1].parent / "shared" / "realdata" / "pose2sim-balancing"
@@ -99,7 +99,7 @@ def test_triangulation_undistorts_and_recovers_points():
     x = np.random.default_rng(1).normal(size=(6, 4, 3)) * 0.4 + [0, 0, 1]
     uv = np.stack([c.project(x) for c in cams])
     pc = cams[0].to_camera(x)
-    np.testing.assert_allclose(normalised(cams[0], uv[0]), pc[..., :2] / pc[..., 2:], atol=1e-12)
+    np.testing.assert_allclose(cams[0].undistort(uv[0]), pc[..., :2] / pc[..., 2:], atol=1e-12)
     np.testing.assert_allclose(triangulate(cams, uv), x, atol=1e-9)
     assert np.nanmax(reprojection_errors(cams, triangulate(cams, uv), uv)) < 1e-6
     uv[1:, 0, 0] = np.nan  # seen by one camera only: not triangulated

@@ -10,7 +10,7 @@ from eigenmotion.body.sight import line_distances
 from eigenmotion.cameras import Camera
 from eigenmotion.kinematics import pose_body
 from eigenmotion.tracking import JointProjectionTerm, Tracker, TrackerOptions
-from eigenmotion.tracking.terms.silhouette import SilhouetteTerm, pixel_rays
+from eigenmotion.tracking.terms.silhouette import SilhouetteTerm
 from tests.test_tracking import toy_model
 
 ALPHA = np.array([0.4, -0.2, 0.1])
@@ -34,7 +34,7 @@ def _walk(model, n=30, fps=30.0):
 def render_masks(cam, volume, skel, g, angles):
     """Masks by casting every pixel's line of sight at the body."""
     vs, us = np.mgrid[0 : cam.height, 0 : cam.width]
-    rays = pixel_rays(cam, np.column_stack([us.ravel() + 0.5, vs.ravel() + 0.5]))
+    rays = cam.world_rays(np.column_stack([us.ravel() + 0.5, vs.ravel() + 0.5]))
     placed = volume.place(pose_body(skel, g[:, :3], g[:, 3:], angles))
     n = len(g)
     depth, _ = placed.ray_hits(
@@ -47,7 +47,7 @@ def render_masks(cam, volume, skel, g, angles):
 def test_pixel_rays_project_back_to_their_pixels(distorted):
     cam = _camera(distorted)
     pix = np.random.default_rng(0).uniform([0, 0], [cam.width, cam.height], size=(50, 2))
-    rays = pixel_rays(cam, pix)
+    rays = cam.world_rays(pix)
     np.testing.assert_allclose(np.linalg.norm(rays, axis=1), 1.0)
     np.testing.assert_allclose(cam.project(cam.center_world + 3.0 * rays), pix, atol=1e-6)
 

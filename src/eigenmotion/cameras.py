@@ -145,6 +145,12 @@ class Camera:
         xy = self.undistort(pixels)
         return np.concatenate([xy, np.ones(xy.shape[:-1] + (1,))], -1)
 
+    def world_rays(self, pixels: NDArray) -> NDArray:
+        """Unit world directions (..., 3) of the lines of sight through pixels (..., 2), from the
+        camera's centre; NaN where :meth:`undistort` is."""
+        d = self.pixel_rays(pixels) @ self.R_cam_world
+        return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
     # --------------------------------------------------------------- building
     @classmethod
     def look_at(cls, eye, target, focal: float, width: int = 640, height: int = 480, up=(0.0, 1.0, 0.0)) -> Camera:

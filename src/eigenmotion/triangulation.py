@@ -26,28 +26,6 @@ from numpy.typing import NDArray
 
 from .cameras import Camera
 
-UNDISTORT_ITERATIONS = 20
-
-
-def normalised(camera: Camera, uv: NDArray) -> NDArray:
-    """Undistorted normalised image coordinates (..., 2) (x / z, y / z in the camera's frame) of
-    pixels ``uv`` (..., 2): the inverse of the pinhole and of OpenCV's radial-tangential
-    distortion, the latter by fixed-point iteration (exact to ~1e-12 for a lens's mild distortion)."""
-    uv = np.asarray(uv, float)
-    k = camera.K
-    yd = (uv[..., 1] - k[1, 2]) / k[1, 1]
-    xd = (uv[..., 0] - k[0, 2] - k[0, 1] * yd) / k[0, 0]
-    if camera.dist is None:
-        return np.stack([xd, yd], -1)
-    k1, k2, p1, p2, k3 = camera.dist
-    x, y = xd.copy(), yd.copy()
-    for _ in range(UNDISTORT_ITERATIONS):
-        r2 = x * x + y * y
-        radial = 1 + k1 * r2 + k2 * r2**2 + k3 * r2**3
-        x = (xd - 2 * p1 * x * y - p2 * (r2 + 2 * x * x)) / radial
-        y = (yd - p1 * (r2 + 2 * y * y) - 2 * p2 * x * y) / radial
-    return np.stack([x, y], -1)
-
 
 def triangulate(
     cameras: Sequence[Camera], points: NDArray, weights: NDArray | None = None, min_views: int = 2
@@ -64,10 +42,14 @@ def triangulate(
     flat = pts.reshape(len(cameras), -1, 2)
     w = np.ones(flat.shape[:2]) if weights is None else np.asarray(weights, float).reshape(len(cameras), -1)
     seen = np.isfinite(flat).all(-1) & np.isfinite(w) & (w > 0)
-    w = np.where(seen, w, 0.0)
     rows = np.zeros((flat.shape[1], 2 * len(cameras), 4))
+    xys = []
+    for c, cam in enumerate(cameras):  # pixels beyond the lens model's fold have no ray: not seen
+        xys.append(cam.undistort(np.where(seen[c][:, None], flat[c], 0.0)))
+        seen[c] &= np.isfinite(xys[-1]).all(-1)
+    w = np.where(seen, w, 0.0)
     for c, cam in enumerate(cameras):
-        xy = normalised(cam, np.where(seen[c][:, None], flat[c], 0.0))
+        xy = np.where(seen[c][:, None], xys[c], 0.0)
         p = np.concatenate([cam.R_cam_world, cam.t_cam_world[:, None]], axis=1)  # (3, 4)
         rows[:, 2 * c] = w[c][:, None] * (xy[:, :1] * p[2] - p[0])
         rows[:, 2 * c + 1] = w[c][:, None] * (xy[:, 1:] * p[2] - p[1])

@@ -110,6 +110,7 @@ class _Run:
     recent: list[float] = field(default_factory=list)  # recent per-frame costs
     last_search: int = -(10**9)  # frame of the last fresh search
     history_from: int = 0  # first committed frame the priors may lean on
+    estimating: bool = False  # some term uses the estimate before each frame (UsesEstimate)
     estimated: dict[int, dict[int, tuple]] = field(default_factory=dict)  # term -> frame -> (its data, final)
 
     def history(self, t: int) -> tuple[NDArray, NDArray]:
@@ -259,6 +260,7 @@ class Tracker:
             g=np.zeros((n_frames, 6)),
             cost=np.zeros(n_frames),
             iterations=np.zeros(n_frames, int),
+            estimating=any(isinstance(term, UsesEstimate) for term in terms),
         )
         lm_opt = LMOptions(max_iterations=o.iterations)
         for t in range(n_frames):
@@ -308,7 +310,7 @@ class Tracker:
         (:class:`UsesEstimate`) made for it from the window's start when the frame first enters
         a window, and again from the committed estimate once the frame before it is committed
         (when it is the window's first frame)."""
-        if not any(isinstance(term, UsesEstimate) for term in run.terms):
+        if not run.estimating:
             return run.terms
         t = int(frames[0])
         alpha, mu, g = WindowLayout(self.m, len(frames)).unpack(s0)

@@ -26,7 +26,6 @@ from ...body import BodyVolume
 from ...cameras import Camera
 from ...images.flow import MatchOptions, grey, match_patches
 from ...kinematics import PosedBody
-from .silhouette import pixel_rays
 
 
 @dataclass(frozen=True, eq=False)
@@ -174,7 +173,7 @@ class FlowTerm:
             pix = self._candidates(placed.centres[i], placed.volume.radii.max(1))
             if not len(pix):
                 continue
-            rays = pixel_rays(cam, pix + 0.5)
+            rays = cam.world_rays(pix + 0.5)
             one = type(placed)(placed.volume, placed.centres[i : i + 1], placed.axes[i : i + 1])
             depth, part = one.ray_hits(cam.center_world[None, None], rays[None])
             hit = np.flatnonzero(np.isfinite(depth[0]))

@@ -35,13 +35,6 @@ from .silhouette_kernel import silhouette_kernel
 RIM_POINTS = 8  # surface points around each ellipsoid's long axis (at mid-length), plus its two ends
 
 
-def pixel_rays(camera: Camera, pixels: NDArray) -> NDArray:
-    """Unit world directions (n, 3) of the lines of sight through ``pixels`` (n, 2), from the
-    camera's centre (lens distortion undone by :meth:`Camera.undistort`; NaN where it cannot be)."""
-    d = camera.pixel_rays(np.asarray(pixels, float).reshape(-1, 2)) @ camera.R_cam_world
-    return d / np.linalg.norm(d, axis=1, keepdims=True)
-
-
 def _rim(volume: BodyVolume) -> NDArray:
     """(K, RIM_POINTS + 2, 3) unit-sphere points of every ellipsoid: a ring about its long
     (first) axis and the axis's two ends."""
@@ -160,11 +153,11 @@ class SilhouetteTerm:
     def __post_init__(self) -> None:
         data = self.masks if isinstance(self.masks, MaskData) else MaskData(self.masks, self.samples, self.seed)
         cam = self.camera
-        n, h, w = data.masks.shape
+        h, w = data.masks.shape[1:]
         if (h, w) != (cam.height, cam.width):
             raise ValueError(f"masks are {w} x {h} px but the camera's image is {cam.width} x {cam.height}")
         s = data._pixels.shape[1]
-        r = pixel_rays(cam, data._pixels.reshape(-1, 2)).reshape(n, s, 3)
+        r = cam.world_rays(data._pixels)
         fine = np.isfinite(r).all(-1)  # pixels beyond the lens model's fold have no line of sight
         rays = np.where(fine[..., None], r, 0.0)
         ray_ok = data._pixel_ok & fine
@@ -288,7 +281,7 @@ class SilhouetteTerm:
         cam = self.camera
         depth = cam.K[1, 1] * stature(skeleton) / extent
         centre = np.array([np.median(us) + 0.5, 0.5 * (vs.min() + vs.max() + 1)])
-        ray = pixel_rays(cam, centre[None])[0]
+        ray = cam.world_rays(centre)
         along = depth / float(ray @ cam.R_cam_world[2])  # the ray's length to that depth
         return cam.center_world + along * ray
 
