@@ -295,6 +295,7 @@ def _evaluate(args) -> int:
         print(
             f"inputs: skeleton {args.skeleton}, camera {args.camera}"
             + (f" (focal x {args.focal_scale:g})" if args.focal_scale != 1.0 else "")
+            + f", cues {'+'.join(args.cues)}"
         )
         if json_out is not None:
             json_out.write_text(json.dumps(summary, indent=2))
