@@ -3,6 +3,8 @@ and their estimation in the whole-sequence refinement."""
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -12,7 +14,7 @@ from eigenmotion.retarget.canonical import canonical_skeleton
 from eigenmotion.shape import BodyPrior, check_height, stature, stature_gradient, with_offsets
 from eigenmotion.tracking import BodyFit, JointProjectionTerm, RefineOptions, Tracker, TrackerOptions
 from eigenmotion.tracking.banded import FrameBlockJacobian, FrameLayout
-from eigenmotion.tracking.refine import sequence_energy
+from eigenmotion.tracking.refine import refine, sequence_energy
 from tests.test_refine import _walk, assert_energy_jacobian
 
 
@@ -126,6 +128,37 @@ def test_sequence_energy_with_the_body_matches_finite_differences(contact):
     assert len(energy.s0) == 8 * (3 + 1 + 6 + model.skeleton.n_dofs) + n_shape
     num = assert_energy_jacobian(energy)
     assert np.abs(num[:, -n_shape:]).max() > 0  # the offsets do move the residuals
+
+
+class _SeenFrames(JointProjectionTerm):
+    """A 2D-joint term that remembers which frames each of its subsets was cut from."""
+
+    cuts: ClassVar[list] = []
+
+    def subset(self, frames):
+        _SeenFrames.cuts.append(np.asarray(frames).copy())
+        return super().subset(frames)
+
+
+def test_a_long_sequence_has_its_body_estimated_from_frames_spread_over_the_whole_sequence():
+    n = 50
+    model, truth, cam, mu, g = _walk(n=n)
+    term = _SeenFrames(cam, cam.project(truth), np.arange(19))
+    prior = _prior()
+    tracker = Tracker(model, prior.skeleton(1.7), options=TrackerOptions(components=None))
+    start = tracker.track([term], n, 30.0, mu0=mu, g0=g)
+    _SeenFrames.cuts = []
+    options = RefineOptions(chunk_frames=20, chunk_overlap=6, noise_rounds=1)
+    height = stature(model.skeleton)  # the walker's own
+    out = refine(tracker, [term], start, options, body=BodyFit(prior, height))
+    (cut,) = _SeenFrames.cuts  # one subset: the frames the body is estimated on
+    assert len(cut) <= 20 and cut[0] == 0 and cut[-1] >= n - 3  # every third frame, first to last
+    np.testing.assert_array_equal(np.diff(cut), 3)
+    # then every frame is refined with that body, which is the result's
+    assert out.skeleton is not tracker.skel and out.joints3d.shape == truth.shape
+    assert stature(out.skeleton) == pytest.approx(height, abs=0.01)
+    before = np.linalg.norm(start.joints3d - truth, axis=-1).mean()
+    assert np.linalg.norm(out.joints3d - truth, axis=-1).mean() < before
 
 
 def _tilted_camera(pitch_deg=-15.0, roll_deg=4.0, height=2.2):

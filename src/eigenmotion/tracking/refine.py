@@ -365,7 +365,8 @@ def refine(
     Returns a new :class:`TrackResult` (``angles`` include the residual); ``start`` is returned
     unchanged when the refinement fails to produce a finite solution. With ``body`` the
     skeleton's offsets are estimated too (the result's ``skeleton``); a sequence longer than a
-    chunk has them estimated on its first chunk, then is refined with them. ``progress(done,
+    chunk has them estimated on every k-th frame (as few as fill one chunk: a body seen from
+    the whole walk, not from its first seconds), then is refined with them. ``progress(done,
     total)`` is told the frames refined so far over all rounds, after each chunk.
     """
     o = options
@@ -373,19 +374,22 @@ def refine(
     if body is not None and o.global_style:
         raise ValueError("estimating the body needs per-frame styles, not the global mode")
     chunk = max(o.chunk_frames, 2 * o.chunk_overlap + 4)
-    if body is not None and n > chunk:
-        first = np.arange(chunk)
+    stride = -(-n // chunk)  # the body from frames spread over the whole sequence, one chunk of them
+    if body is not None and stride > 1:
+        every = np.arange(0, n, stride)[:chunk]
         part = replace(
             start,
-            alpha=start.alpha[first],
-            mu=start.mu[first],
-            g=start.g[first],
-            angles=start.angles[first],
-            joints3d=start.joints3d[first],
-            cost=start.cost[first],
-            iterations=start.iterations[first],
+            fps=start.fps / stride,
+            alpha=start.alpha[every],
+            mu=start.mu[every],
+            g=start.g[every],
+            angles=start.angles[every],
+            joints3d=start.joints3d[every],
+            cost=start.cost[every],
+            iterations=start.iterations[every],
+            activity=None if start.activity is None else start.activity[every],
         )
-        est = refine(tracker, [term.subset(first) for term in terms], part, o, body).skeleton
+        est = refine(tracker, [term.subset(every) for term in terms], part, o, body).skeleton
         joints = forward(est, start.g[:, :3], start.g[:, 3:], start.angles)
         return refine(
             tracker.with_skeleton(est), terms, replace(start, skeleton=est, joints3d=joints), o, progress=progress
