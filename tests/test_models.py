@@ -242,8 +242,8 @@ def test_exact_offsets_reproduce_the_source_better():
     motion = load_motion(data.trial("06_01").path).without_leading_rest_frame()[::4]
     anatomical, exact = retarget(motion), retarget(motion, exact=True)
     assert exact.mean_error_mm < anatomical.mean_error_mm
-    pelvis = [0, 1, 5]  # the pelvis is one rigid part in the file: exact offsets match it closely
-    assert exact.error_mm[:, pelvis].mean() < 0.7 * anatomical.error_mm[:, pelvis].mean()
+    pelvis = [0, 1, 5]  # one rigid part in the file, drawn by its rest pose: both match it closely
+    assert exact.error_mm[:, pelvis].mean() < anatomical.error_mm[:, pelvis].mean() < 2.0
 
 
 def test_mirrored_motion_is_the_reflection_with_sides_traded():

@@ -137,6 +137,7 @@ def _learn(args) -> int:
                     key_frames=keys,
                     native=args.native,
                     mirror=args.mirror,
+                    keep_outliers=args.keep_outliers,
                 )
             except ValueError as exc:
                 if args.components and "n_components" in str(exc):  # known only once the motions are cut
@@ -180,6 +181,7 @@ def register_learn(sub) -> None:
     p.add_argument("--keys", help='JSON of user key frames overriding detection: {"07_01": [[62, 129, 193]], ...}')
     p.add_argument("--native", action="store_true", help="learn on the files' own joint angles (one family)")
     p.add_argument("--mirror", action="store_true", help="also learn from every trial mirrored left to right")
+    p.add_argument("--keep-outliers", action="store_true", help="keep the bad cycles found (spikes, outliers)")
     p.set_defaults(run=_learn)
 
 

@@ -34,6 +34,7 @@ from ..retarget import retarget
 from ..retarget.canonical import canonical_skeleton, mirror_motion
 from ..retarget.families import detect_family
 from .motion_model import MotionModel
+from .outliers import Rejection, find_spike, reconstruction_outliers
 from .pca import PCAMotionModel, sample_phases
 
 CYCLIC_ACTIVITIES = {"walk", "run", "jog"}
@@ -79,12 +80,14 @@ class TrainingSegment:
 
 @dataclass
 class LearnReport:
-    """What learning did: the segments used, trials skipped (and why), retargeting errors, time."""
+    """What learning did: the segments used, trials skipped (and why), the bad cycles found
+    (rejected, or kept on request), retargeting errors, time."""
 
     segments: list[TrainingSegment] = field(default_factory=list)
     skipped: list[tuple[str, str]] = field(default_factory=list)
     retarget_mm: dict[str, list[float]] = field(default_factory=dict)
     seconds: float = 0.0
+    rejected: list[Rejection] = field(default_factory=list)
 
 
 def root_velocity(motion: Motion) -> NDArray:
@@ -179,6 +182,8 @@ def learn_motions(
     native: bool = False,
     mirror: bool = False,
     read: Callable[[Path], Motion] | None = None,
+    keep_outliers: bool = False,
+    prepare: Callable[[Path | Motion], PreparedTrial] | None = None,
 ) -> tuple[MotionModel, LearnReport]:
     """Learn a motion model from motion-capture trials.
 
@@ -212,11 +217,22 @@ def learn_motions(
         Turns a trial given as a file path into a Motion, as learning reaches it (one file in
         memory at a time); a :class:`~eigenmotion.MotionFileError` it raises skips the trial.
         :func:`eigenmotion.pipelines.learn` passes :func:`eigenmotion.load_motion`.
+    keep_outliers : bool
+        Keep the bad cycles that are found (they are reported either way). Before PCA, every
+        cycle or swing is checked for joint-angle spikes (:func:`~eigenmotion.models.outliers.find_spike`)
+        and then against the eigen-motions of the other trials
+        (:func:`~eigenmotion.models.outliers.reconstruction_outliers`); by default the cycles
+        found are left out (``report.rejected`` lists each with its reason).
+    prepare : callable, optional
+        Turns a trial (file path or Motion) into its :class:`PreparedTrial` instead of
+        ``prepare_trial(read(path))``: a cache of retargeted trials
+        (:mod:`eigenmotion.pipelines` keeps one on disk). Not with ``native``.
 
     Warns
     -----
     UserWarning
-        For every trial that is skipped (unreadable, not retargetable, no cycle found), by name.
+        For every trial that is skipped (unreadable, not retargetable, no cycle found), by name,
+        and for every bad cycle found.
     """
     started = time.perf_counter()
     cyc = is_cyclic(activity) if cyclic is None else cyclic
@@ -229,18 +245,21 @@ def learn_motions(
     if unread and read is None:
         raise TypeError(f"trials must be Motions, got {unread[0]!r} (files and folders: eigenmotion.pipelines.learn)")
     report = LearnReport()
-    prepared: list[tuple[str, Path | Motion, Motion, str, list[Cycle], bool]] = []
+    prepared: list[tuple[str, Path | Motion, Motion, str, list[Cycle], bool, int]] = []
     for i, (label, f) in enumerate(files):
         trial = trial_name(f)
         if progress:
             progress(i, len(files), trial)
         try:
-            if isinstance(f, Motion):
-                raw = f
+            if prepare is not None and not native:
+                prep = prepare(f)
             else:
-                assert read is not None  # checked above
-                raw = read(f)
-            prep = prepare_trial(raw, native)
+                if isinstance(f, Motion):
+                    raw = f
+                else:
+                    assert read is not None  # checked above
+                    raw = read(f)
+                prep = prepare_trial(raw, native)
             if prep.retarget_mm is not None:
                 report.retarget_mm.setdefault(prep.family, []).append(prep.retarget_mm)
             canon = prep.motion
@@ -263,7 +282,7 @@ def learn_motions(
             report.skipped.append((where, reason))
             warnings.warn(f"skipping {where}: {reason}", stacklevel=2)
             continue
-        prepared.append((label, f, canon, prep.family, cuts, False))
+        prepared.append((label, f, canon, prep.family, cuts, False, prep.trimmed))
         if mirror and not native:
             flipped = mirror_motion(canon)
             try:  # the mirror's cycles are its own: the other foot leads
@@ -271,20 +290,29 @@ def learn_motions(
             except CycleDetectionError as exc:
                 report.skipped.append((f"{trial} (mirrored)", str(exc)))
                 continue
-            prepared.append((label, f, flipped, prep.family, flip_cuts, True))
+            prepared.append((label, f, flipped, prep.family, flip_cuts, True, prep.trimmed))
     if progress:
         progress(len(files), len(files), "")
     if cyc:
         key_phases = [0.0, 0.5, 1.0]
     else:
         fractions = [
-            np.subtract(c.keys, c.keys[0]) / (c.keys[-1] - c.keys[0]) for *_, cuts, _ in prepared for c in cuts
+            np.subtract(c.keys, c.keys[0]) / (c.keys[-1] - c.keys[0]) for *_, cuts, _, _ in prepared for c in cuts
         ]
         key_phases = np.mean(fractions, axis=0).tolist() if fractions else []
-    for label, f, canon, family, cuts, mirrored in prepared:
+    found: list[Rejection] = []
+    trimmed_of: dict[int, int] = {}
+    for label, f, canon, family, cuts, mirrored, trimmed in prepared:
         contact = None if native else foot_contact(canon)
         for c in cuts:
+            file_keys = tuple(k + trimmed for k in c.keys)
+            spike = find_spike(canon.angles[c.keys[0] : c.keys[-1] + 1], canon.fps, canon.skeleton.dof_names)
+            if spike is not None:
+                found.append(Rejection(trial_name(f), file_keys, spike, mirrored, keep_outliers))
+                if not keep_outliers:
+                    continue
             angles, rv, fraction = normalise(canon, c, key_phases, s, cyc, contact)
+            trimmed_of[len(report.segments)] = trimmed
             report.segments.append(
                 TrainingSegment(
                     trial_name(f),
@@ -299,6 +327,27 @@ def learn_motions(
                     fraction,
                 )
             )
+    if len(report.segments) >= 2:
+        outliers = reconstruction_outliers(
+            np.stack([g.angles for g in report.segments]),
+            [g.trial for g in report.segments],
+            variance,
+            n_components,
+        )
+        for i, residual, median in outliers:
+            g = report.segments[i]
+            why = (
+                f"reconstruction outlier: the other trials' eigen-motions reconstruct it to "
+                f"{np.degrees(residual):.1f} degrees rms, {residual / median:.1f} times the median of all cycles"
+            )
+            keys = tuple(k + trimmed_of[i] for k in g.keys)
+            found.append(Rejection(g.trial, keys, why, g.mirrored, keep_outliers))
+        if not keep_outliers:
+            out = {i for i, *_ in outliers}
+            report.segments = [g for i, g in enumerate(report.segments) if i not in out]
+    for rejection in found:
+        report.rejected.append(rejection)
+        warnings.warn(rejection.describe(), stacklevel=2)
     if len(report.segments) < 2:
         reasons = "; ".join(
             why if Path(where).name in why else f"{Path(where).name}: {why}" for where, why in report.skipped[:3]
