@@ -9,6 +9,23 @@ from eigenmotion import data
 DATA = Path(__file__).parent / "data"
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _trial_cache(tmp_path_factory):
+    """The tests keep their retargeted trials in a folder of their own (``EIGENMOTION_CACHE``),
+    inherited by the commands they run, never in the user's cache."""
+    import os
+
+    from eigenmotion.cache import CACHE_ENV
+
+    before = os.environ.get(CACHE_ENV)
+    os.environ[CACHE_ENV] = str(tmp_path_factory.mktemp("trial-cache"))
+    yield
+    if before is None:
+        os.environ.pop(CACHE_ENV, None)
+    else:
+        os.environ[CACHE_ENV] = before
+
+
 @pytest.fixture(scope="session")
 def tiny_dir() -> Path:
     return DATA

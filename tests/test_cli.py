@@ -38,6 +38,18 @@ def test_learn_writes_a_loadable_model(model_file):
     assert model.activity == "walk" and model.n_components >= 1
 
 
+def test_learn_reports_each_bad_cycle_and_keeps_them_on_request(tmp_path, capsys):
+    names = ("07_12", "07_01", "07_02", "07_03", "07_04", "07_06", "08_01", "08_02", "02_01")
+    paths = [str(bundled(n)) for n in names]
+    assert main(["learn", "--activity", "walk", *paths, "-o", str(tmp_path / "a.npz")]) == 0
+    err = capsys.readouterr().err
+    assert "rejected the cycle of 07_12 frames" in err and "reconstruction outlier" in err
+    assert main(["learn", "--activity", "walk", *paths, "-o", str(tmp_path / "b.npz"), "--keep-outliers"]) == 0
+    assert "kept the cycle of 07_12" in capsys.readouterr().err
+    kept = {t["trial"] for t in MotionModel.load(tmp_path / "b.npz").training}
+    assert "07_12" in kept and "07_12" not in {t["trial"] for t in MotionModel.load(tmp_path / "a.npz").training}
+
+
 def test_sample_is_seeded_and_playable(model_file, tmp_path):
     a, b = tmp_path / "a.bvh", tmp_path / "b.bvh"
     assert main(["sample", str(model_file), "-o", str(a), "--seed", "3", "--cycles", "2"]) == 0

@@ -334,3 +334,93 @@ def test_models_do_not_read_files():
         tree = ast.parse(path.read_text())
         imported = [n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
         assert not any(m == "io" or m.startswith(("io.", "pipelines")) for m in imported), path.name
+
+
+def test_joint_angle_spikes_are_found_at_any_frame_rate():
+    from eigenmotion.models.outliers import find_spike
+
+    t = np.arange(120) / 120.0
+    smooth = np.stack([np.sin(2 * np.pi * t), 0.5 * np.cos(2 * np.pi * t)], axis=1)
+    assert find_spike(smooth, 120.0, ["a", "b"]) is None
+    spiky = smooth.copy()
+    spiky[40, 1] += np.radians(45.0)
+    why = find_spike(spiky, 120.0, ["a", "b"])
+    assert why is not None and "b goes 45 degrees" in why and "frame 40" in why
+    assert find_spike(spiky[::12], 10.0, ["a", "b"]) is None  # 10 fps: smooth motion turns far more per frame
+
+
+def test_a_motion_unlike_the_other_trials_is_a_reconstruction_outlier():
+    from eigenmotion.models.outliers import reconstruction_outliers
+
+    rng = np.random.default_rng(1)
+    basis = rng.normal(size=(3, 8, 4))
+    motions = np.einsum("mk,ksd->msd", rng.normal(size=(24, 3)), basis) + 0.05 * rng.normal(size=(24, 8, 4))
+    trials = [f"t{i // 2}" for i in range(24)]  # two motions per trial
+    assert reconstruction_outliers(motions, trials) == []
+    bad = motions.copy()
+    bad[7] += 2.0 * rng.normal(size=(8, 4))  # a pattern no other trial has
+    found = reconstruction_outliers(bad, trials)
+    assert [i for i, *_ in found] == [7]
+    assert found[0][1] > 4.0 * found[0][2]
+
+
+def test_a_bad_cycle_is_rejected_with_its_reason_or_kept_on_request():
+    """CMU 07_12 (a jittery trial) would own an eigen-motion: it is left out and reported."""
+    trials = [
+        data.trial(n).path for n in ("07_12", "07_01", "07_02", "07_03", "07_04", "07_06", "08_01", "08_02", "02_01")
+    ]
+    with pytest.warns(UserWarning, match="rejected the cycle of 07_12 frames .*reconstruction outlier"):
+        model, report = learn(trials, "walk")
+    assert [r.trial for r in report.rejected] == ["07_12"] and not report.rejected[0].kept
+    assert "07_12" not in {t["trial"] for t in model.training}
+    with pytest.warns(UserWarning, match="kept the cycle of 07_12"):
+        kept, again = learn(trials, "walk", keep_outliers=True)
+    assert "07_12" in {t["trial"] for t in kept.training} and again.rejected[0].kept
+    assert len(again.segments) == len(report.segments) + 1
+
+
+def test_one_subject_in_two_file_families_gets_the_same_angles():
+    """CMU subject 07 walks in ASF/AMC and in the cgspeed Daz BVH family: the rest pose of each
+    family is its zero, so the pelvis, trunk and legs carry the same mean angles in both (with
+    one fixed template they differed by 30-40 degrees, the pelvis pitched and every child
+    compensating)."""
+    from eigenmotion.io import load_motion
+    from eigenmotion.retarget import retarget
+
+    asf = retarget(load_motion(data.trial("07_01").path).without_leading_rest_frame()[::2]).motion
+    daz = retarget(load_motion(data.trial("07_03").path).without_leading_rest_frame()[::2]).motion
+    names = asf.skeleton.dof_names
+    gap = np.degrees(daz.angles.mean(0) - asf.angles.mean(0))
+    for dof in ("spine.vx", "chest.vx", "l_hip.vx", "r_hip.vx", "l_knee.rx", "r_knee.rx"):
+        assert abs(gap[names.index(dof)]) < 6.0, dof
+
+
+def test_the_rest_skeleton_of_a_canonical_motion_is_its_own():
+    from eigenmotion.retarget.canonical import canonical_skeleton
+    from eigenmotion.retarget.fit import rest_skeleton
+
+    skel = canonical_skeleton()
+    lengths = skel.bone_lengths()
+    np.testing.assert_allclose(rest_skeleton(skel, lengths).offsets, skel.offsets, atol=1e-12)
+    # a T-pose's arms come down, its bends stay: the elbow of the Daz family's rest pose
+    from eigenmotion.io import load_motion
+
+    daz = load_motion(data.trial("07_03").path).skeleton
+    rest = rest_skeleton(daz, lengths, "cmu-bvh-daz")
+    idx = list(rest.names).index
+    upper, fore = rest.offsets[idx("l_elbow")], rest.offsets[idx("l_wrist")]
+    np.testing.assert_allclose(upper / np.linalg.norm(upper), [0.0, -1.0, 0.0], atol=1e-9)
+    bend = np.degrees(np.arccos(np.dot(upper, fore) / np.linalg.norm(upper) / np.linalg.norm(fore)))
+    assert 15.0 < bend < 20.0 and fore[2] > 0  # bent forwards by 17 degrees, as in the file
+
+
+def test_retargeted_angles_stay_on_one_branch():
+    """Frames are fitted one by one; near a straight limb a frame could land on another solution
+    (an ankle turning 200 degrees and back): the sweep keeps the angles continuous."""
+    from eigenmotion.io import load_motion
+    from eigenmotion.retarget import retarget
+
+    motion = retarget(load_motion(data.trial("09_01").path).without_leading_rest_frame()).motion
+    a = motion.angles
+    excursion = np.abs(a[1:-1] - 0.5 * (a[:-2] + a[2:]))
+    assert np.degrees(excursion.max()) < 15.0

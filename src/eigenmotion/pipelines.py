@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from .cache import prepare_cached
 from .io import find_motion_files, load_motion
 from .models import LearnReport, MotionModel
 from .models.training import learn_motions
@@ -34,8 +35,11 @@ def learn(
         ``walk``, ``run``, ``golf``, ``walk+run``...
     **options
         As :func:`eigenmotion.models.learn_motions` (``n_samples``, ``variance``,
-        ``n_components``, ``progress``, ``key_frames``, ``native``, ``mirror``...). A file that
-        cannot be read is skipped with a warning, like a trial without a cycle.
+        ``n_components``, ``progress``, ``key_frames``, ``native``, ``mirror``,
+        ``keep_outliers``...). A file that cannot be read is skipped with a warning, like a
+        trial without a cycle. Retargeted trials are kept in the on-disk cache of
+        :mod:`eigenmotion.cache` (``$EIGENMOTION_CACHE`` moves it or turns it off), so that
+        learning again from the same files skips reading and retargeting them.
 
     Raises
     ------
@@ -46,4 +50,6 @@ def learn(
     for src in sources:
         label, item = src if isinstance(src, tuple) else (activity, src)
         trials.extend([(label, item)] if isinstance(item, Motion) else [(label, f) for f in find_motion_files([item])])
+    if not options.get("native"):
+        options.setdefault("prepare", prepare_cached)
     return learn_motions(trials, activity, read=load_motion, **options)

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 SPIKE_DEG = 30.0  # out and back within one frame, at 30 fps or more
 SPIKE_REFERENCE_FPS = 30.0  # below this rate the allowance grows as 1 / fps^2 (smooth motion's own)
-RESIDUAL_FACTOR = 5.0  # times the median leave-one-trial-out residual of the other motions
+RESIDUAL_FACTOR = 4.0  # times the median leave-one-trial-out residual of the other motions
 MIN_MOTIONS = 6  # fewer motions say too little about what is typical
 MAX_REJECTED_FRACTION = 0.2
 
@@ -109,8 +109,9 @@ def reconstruction_outliers(
 
     Each trial is left out in turn and its motions are projected onto the PCA (same rule for
     m) of the motions of the other trials; a motion is an outlier when its rms residual
-    exceeds ``factor`` times the median residual of all of them (an unusual style, e.g. CMU
-    08_07's exaggerated stride, scores 3; a glitched capture 7 and more). Outliers are removed
+    exceeds ``factor`` times the median residual of all of them (in the bundled data an unusual
+    style, CMU 08_07's exaggerated stride, scores up to 3; the glitched 07_12 and 09_10 score 5
+    to 8, whichever other trials they are learned with). Outliers are removed
     and the test repeated on the rest until none is found, at most
     :data:`MAX_REJECTED_FRACTION` of the motions, worst first; no test with fewer than
     :data:`MIN_MOTIONS` motions or two trials.

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from .._threads import one_blas_thread
 from ..cycles import (
     Cycle,
     CycleDetectionError,
@@ -234,6 +235,39 @@ def learn_motions(
         For every trial that is skipped (unreadable, not retargetable, no cycle found), by name,
         and for every bad cycle found.
     """
+    with one_blas_thread():  # small matrices: threads only cost time
+        return _learn_motions(
+            trials,
+            activity,
+            n_samples=n_samples,
+            variance=variance,
+            n_components=n_components,
+            cyclic=cyclic,
+            progress=progress,
+            key_frames=key_frames,
+            native=native,
+            mirror=mirror,
+            read=read,
+            keep_outliers=keep_outliers,
+            prepare=prepare,
+        )
+
+
+def _learn_motions(
+    trials: Sequence[Motion | Path | tuple[str, Motion | Path]],
+    activity: str,
+    n_samples: int | None = None,
+    variance: float = 0.9,
+    n_components: int | None = None,
+    cyclic: bool | None = None,
+    progress: Callable[[int, int, str], None] | None = None,
+    key_frames: dict[str, list[list[int]]] | None = None,
+    native: bool = False,
+    mirror: bool = False,
+    read: Callable[[Path], Motion] | None = None,
+    keep_outliers: bool = False,
+    prepare: Callable[[Path | Motion], PreparedTrial] | None = None,
+) -> tuple[MotionModel, LearnReport]:
     started = time.perf_counter()
     cyc = is_cyclic(activity) if cyclic is None else cyclic
     n = n_samples or DEFAULT_SAMPLES[cyc]
@@ -280,7 +314,7 @@ def learn_motions(
             reason = str(exc)
             where = str(f) if isinstance(f, Path) else (f.source or trial)
             report.skipped.append((where, reason))
-            warnings.warn(f"skipping {where}: {reason}", stacklevel=2)
+            warnings.warn(f"skipping {where}: {reason}", stacklevel=3)
             continue
         prepared.append((label, f, canon, prep.family, cuts, False, prep.trimmed))
         if mirror and not native:
@@ -347,7 +381,7 @@ def learn_motions(
             report.segments = [g for i, g in enumerate(report.segments) if i not in out]
     for rejection in found:
         report.rejected.append(rejection)
-        warnings.warn(rejection.describe(), stacklevel=2)
+        warnings.warn(rejection.describe(), stacklevel=3)
     if len(report.segments) < 2:
         reasons = "; ".join(
             why if Path(where).name in why else f"{Path(where).name}: {why}" for where, why in report.skipped[:3]

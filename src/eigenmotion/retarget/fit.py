@@ -322,20 +322,24 @@ def _follow_branches(skel: Skeleton, pts: NDArray, x: NDArray, rms: NDArray) -> 
 
     Frames are solved independently, and near a singular posture (a straight arm's twist, an
     ankle's Euler axes in line) a frame can land on another branch that places the joints
-    almost as well with angles tens of degrees away, and the next frame jump back: a spike in
-    the angles that the points do not have. Sweeping forwards, a frame whose angles jump by more
-    than :data:`FLIP_RAD` from the previous frame's is solved again from the previous frame's
-    solution, and takes it unless it explains the points :data:`FLIP_TOLERANCE_M` worse. In place.
+    almost as well (or, at the start of a motion, one that places them worse) with angles tens
+    of degrees away: a spike in the angles that the points do not have. Sweeping forwards and
+    then backwards, a frame whose angles jump by more than :data:`FLIP_RAD` from its
+    predecessor's in the sweep is solved again from the predecessor's solution, and takes it
+    unless it explains the points :data:`FLIP_TOLERANCE_M` worse. In place.
     """
-    for t in range(1, len(x)):
-        if np.abs(x[t, 6:] - x[t - 1, 6:]).max() <= FLIP_RAD:
-            continue
-        start = x[t - 1 : t].copy()
-        start[0, :3] = x[t, :3]
-        start[0, 3:6] = x[t, 3:6] + np.round((x[t - 1, 3:6] - x[t, 3:6]) / (2 * np.pi)) * 2 * np.pi
-        xt, rt = fit_pose_batch(skel, pts[t : t + 1], start, iterations=60)
-        if rt[0] <= rms[t] + FLIP_TOLERANCE_M:
-            x[t], rms[t] = xt[0], rt[0]
+    n = len(x)
+    for order in (range(1, n), range(n - 2, -1, -1)):
+        for t in order:
+            prev = t - 1 if order.step == 1 else t + 1
+            if np.abs(x[t, 6:] - x[prev, 6:]).max() <= FLIP_RAD:
+                continue
+            start = x[prev : prev + 1].copy()
+            start[0, :3] = x[t, :3]
+            start[0, 3:6] = x[t, 3:6] + np.round((x[prev, 3:6] - x[t, 3:6]) / (2 * np.pi)) * 2 * np.pi
+            xt, rt = fit_pose_batch(skel, pts[t : t + 1], start, iterations=60)
+            if rt[0] <= rms[t] + FLIP_TOLERANCE_M:
+                x[t], rms[t] = xt[0], rt[0]
 
 
 def retarget(
