@@ -418,3 +418,75 @@ def test_track_refuses_a_camera_that_turns_the_person_upside_down(model_file, tm
     assert main(args) == 2
     assert "not upright" in capsys.readouterr().err
     assert not (tmp_path / "out" / "walk.json").exists()
+
+
+def test_evaluate_from_rendered_silhouettes(model_file, tmp_path):
+    """The protocol renders the walk and tracks it from its silhouettes and the paper's nine
+    joints (noisy, a third dropped)."""
+    out = tmp_path / "sil.json"
+    args = [
+        "evaluate",
+        str(model_file),
+        str(bundled("07_01")),
+        "--every",
+        "8",
+        "--joints",
+        "paper9",
+        "--noise-px",
+        "2",
+        "--drop",
+        "0.3",
+        "--cues",
+        "joints,silhouette",
+        "--json",
+        str(out),
+    ]
+    assert main(args) == 0
+    res = json.loads(out.read_text())
+    seq = res["sequences"][0]
+    assert seq["inputs"]["cues"] == ["joints", "silhouette"]
+    # measured: 23.1 mm; the same input without the silhouette: 29.6 mm
+    assert res["mean_3d_mm"] < 27
+
+
+def test_track_with_masks_or_a_background(model_file, tmp_path, capsys):
+    """``track`` reads the silhouettes of rendered frames: mask images, or the frames and the
+    empty background; a mask of the wrong size is one clear error."""
+    from eigenmotion.evaluation.protocol import procrustes_aligned
+
+    render = tmp_path / "r"
+    assert main(["render", str(bundled("07_01")), "-o", str(render), "--frames", "0:160", "--every", "8"]) == 0
+    truth = np.load(render / "truth.npz")
+    noisy = truth["joints2d"] + np.random.default_rng(0).normal(size=truth["joints2d"].shape) * 3.0
+    _write_coco(tmp_path / "kp.json", noisy)
+    base = [
+        "track",
+        str(model_file),
+        "--keypoints",
+        str(tmp_path / "kp.json"),
+        "--camera",
+        str(render / "camera.json"),
+        "--fps",
+        "15",
+        "--height",
+        "1.7",
+    ]
+    for name, extra in (
+        ("masks", ["--masks", str(render / "masks")]),
+        ("subtracted", ["--background", str(render / "background.png"), "--frames", str(render / "frames")]),
+    ):
+        assert main([*base, "-o", str(tmp_path / name / "walk"), *extra]) == 0
+        est = np.array(json.loads((tmp_path / name / "walk.json").read_text())["joints3d"])
+        pa = np.linalg.norm(procrustes_aligned(est, truth["joints3d"]) - truth["joints3d"], axis=-1).mean()
+        # measured at 30 fps (40 frames): Procrustes-aligned 8.0 mm with the masks, 8.1 subtracted, 8.7 joints only
+        assert pa < 0.015, (name, pa)
+    (tmp_path / "small").mkdir()
+    from eigenmotion.io.images import write_png
+
+    for k in range(20):
+        write_png(tmp_path / "small" / f"{k:06d}.png", np.zeros((100, 100), np.uint8))
+    capsys.readouterr()
+    assert main([*base, "-o", str(tmp_path / "bad" / "walk"), "--masks", str(tmp_path / "small")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "100x100 mask for a 640x480 camera" in err[0]
+    assert not (tmp_path / "bad").exists()

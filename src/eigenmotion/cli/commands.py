@@ -25,6 +25,8 @@ from .checks import UsageError
 from .detect import keypoints_for_track, register_detect
 from .outputs import Outputs, describe
 from .progress import bar as _progress
+from .render import register_render
+from .track_images import read_masks
 
 OUTSIDE_WARNING = 0.2  # track warns when more than this fraction of the frames is outside the model
 
@@ -272,6 +274,8 @@ def _evaluate(args) -> int:
                 focal_scale=args.focal_scale,
                 elevation=args.elevation,
                 progress=_stage_progress(f),
+                cues=args.cues,
+                drop_runs=args.drop_runs,
             )
             results.append(seq)
             print(
@@ -293,6 +297,7 @@ def _evaluate(args) -> int:
         print(
             f"inputs: skeleton {args.skeleton}, camera {args.camera}"
             + (f" (focal x {args.focal_scale:g})" if args.focal_scale != 1.0 else "")
+            + f", cues {'+'.join(args.cues)}"
         )
         if json_out is not None:
             json_out.write_text(json.dumps(summary, indent=2))
@@ -347,6 +352,13 @@ def register_evaluate(sub) -> None:
     p.add_argument("--joints", choices=["all", "paper9"], default="all")
     p.add_argument("--noise-px", type=checks.non_negative_float, default=0.0, help="2D noise sd (pixels, >= 0)")
     p.add_argument("--drop", type=checks.fraction, default=0.0, help="fraction of 2D joints dropped at random, [0, 1)")
+    p.add_argument(
+        "--drop-runs",
+        type=checks.non_negative_float,
+        default=0.0,
+        metavar="SECONDS",
+        help="hide the dropped joints in runs of this length, as occlusions do (0: one frame at a time)",
+    )
     p.add_argument("--seed", type=checks.integer, default=0)
     p.add_argument("--view", choices=["side", "front", "diagonal", "back"], default="side")
     p.add_argument(
@@ -366,7 +378,17 @@ def register_evaluate(sub) -> None:
     p.add_argument(
         "--focal-scale", type=checks.positive_float, default=1.0, help="multiply the focal length given to the tracker"
     )
-    p.add_argument("--elevation", type=float, default=0.0, help="raise the virtual camera to look down (degrees)")
+    p.add_argument(
+        "--elevation", type=checks.elevation_deg, default=0.0, help="raise the virtual camera to look down (degrees)"
+    )
+    p.add_argument(
+        "--cues",
+        type=checks.cue_list,
+        default=("joints",),
+        metavar="CUES",
+        help="what the tracker sees, comma-separated: joints (the 2D joints), silhouette, flow (the sequence "
+        "rendered through the camera, masks by background subtraction); default joints",
+    )
     p.add_argument("--every", type=checks.positive_int, default=1, help="use every k-th frame (>= 1)")
     p.add_argument("--global", dest="global_style", action="store_true", help="refine with one style for the sequence")
     p.add_argument("--json", type=checks.output_path, help="summary JSON file")
@@ -410,8 +432,17 @@ def _track(args) -> int:
     from ..tracking import BodyFit, JointProjectionTerm, Tracker
     from ..tracking.pipeline import track_observations
 
+    if args.rig:
+        from .track_rig import track_rig
+
+        return track_rig(args)
+    args.keypoints = _one_camera_keypoints(args)
     if args.frames and args.video:
         raise UsageError("give the video's frames either as --frames DIR or as --video FILE, not both")
+    if args.masks and args.background:
+        raise UsageError("give the masks either as --masks DIR or by --background IMG, not both")
+    if args.masks or args.background:
+        checks.require("PIL", "reading images (--masks, --background)")
     if args.overlay or args.frames or args.video:
         checks.require("matplotlib", "drawing the overlay (--overlay, --frames, --video)")
     if args.video:
@@ -438,7 +469,7 @@ def _track(args) -> int:
     cam, notes = _camera_for(args, image_size)
     estimate_pose = args.estimate_camera or not cam.posed
     prefix = track_prefix(args.output)
-    with Outputs(inputs=[args.model, args.camera, args.keypoints, args.video]) as out:
+    with Outputs(inputs=[args.model, args.camera, args.keypoints, args.video, args.masks, args.background]) as out:
         option = "-o/--output"
         bvh_out, npz_out, json_out = (out.file(f"{prefix}{suffix}", option) for suffix in TRACK_SUFFIXES)
         draw = args.overlay or args.frames or args.video
@@ -484,8 +515,24 @@ def _track(args) -> int:
         else:
             body = BodyFit(BodyPrior.bundled(), args.height)
 
+        masks = read_masks(args, len(kp.points), (cam.width, cam.height))
+        silhouettes = None
+        if masks is not None:
+            from ..body import BodyVolume
+            from ..tracking.terms.silhouette import MaskData, SilhouetteTerm
+
+            start = skeleton if skeleton is not None else body.prior.skeleton(body.stature) if body else model.skeleton
+            mask_data, volume = MaskData(masks), BodyVolume.from_skeleton(start)
+            empty = int((~mask_data._frame_ok).sum())
+            if empty:
+                notes.append(f"{empty} frames with an empty or full mask carry no silhouette")
+
+            def silhouettes(camera: Camera) -> SilhouetteTerm:
+                return SilhouetteTerm(camera, mask_data, volume)
+
         def terms(camera: Camera) -> list:
-            return [JointProjectionTerm(camera, kp.points, kp.joints, kp.confidence, huber_px=args.robust)]
+            joints = [JointProjectionTerm(camera, kp.points, kp.joints, kp.confidence, huber_px=args.robust)]
+            return joints + ([silhouettes(camera)] if silhouettes is not None else [])
 
         tracked = track_observations(
             model,
@@ -546,22 +593,9 @@ def _track(args) -> int:
                 "offsets": result.skeleton.offsets.round(5).tolist(),
             },
             "notes": notes,
-            "alpha": result.alpha.tolist(),
-            "mu": result.mu.tolist(),
-            "g": result.g.tolist(),
-            "joints3d": result.joints3d.round(5).tolist(),
-            "cost": result.cost.tolist(),
-            "outside_model": outside.outside_model.tolist(),
-            "outside_model_fraction": outside.outside_model_fraction,
+            **per_frame_summary(result, result.joints3d, outside),
         }
-        for note in notes:
-            print(f"note: {note}", file=sys.stderr)
-        if outside.outside_model_fraction > OUTSIDE_WARNING:
-            print(
-                f"warning: {100 * outside.outside_model_fraction:.0f} % of the frames look outside the "
-                f"{model.activity} model ({_flagged_spans(outside.outside_model)}); do not trust the result there",
-                file=sys.stderr,
-            )
+        tell_the_user(notes, model, outside)
         if "+" in model.activity:  # a multi-activity model: which activity, frame by frame
             segments = segment_labels(StyleClassifier.from_model(model, by="activity"), result.alpha, fps)
             summary["activity_segments"] = [{"activity": g.label, "start": g.start, "end": g.end} for g in segments]
@@ -613,6 +647,31 @@ def _track(args) -> int:
     return 0
 
 
+def per_frame_summary(result, joints3d, outside) -> dict:
+    """The per-frame part of a track's JSON summary (``joints3d`` in the world the user reads)."""
+    return {
+        "alpha": result.alpha.tolist(),
+        "mu": result.mu.tolist(),
+        "g": result.g.tolist(),
+        "joints3d": np.asarray(joints3d).round(5).tolist(),
+        "cost": result.cost.tolist(),
+        "outside_model": outside.outside_model.tolist(),
+        "outside_model_fraction": outside.outside_model_fraction,
+    }
+
+
+def tell_the_user(notes: list[str], model, outside) -> None:
+    """What was estimated, on stderr, and a warning when much of the result is outside the model."""
+    for note in notes:
+        print(f"note: {note}", file=sys.stderr)
+    if outside.outside_model_fraction > OUTSIDE_WARNING:
+        print(
+            f"warning: {100 * outside.outside_model_fraction:.0f} % of the frames look outside the "
+            f"{model.activity} model ({_flagged_spans(outside.outside_model)}); do not trust the result there",
+            file=sys.stderr,
+        )
+
+
 def _flagged_spans(flags, limit: int = 5) -> str:
     """``frames 3-20, 41-60`` for the runs of True in ``flags``."""
     edges = np.flatnonzero(np.diff(np.concatenate([[0], np.asarray(flags, int), [0]])))
@@ -620,10 +679,39 @@ def _flagged_spans(flags, limit: int = 5) -> str:
     return "frames " + ", ".join(spans[:limit]) + (", ..." if len(spans) > limit else "")
 
 
+def _one_camera_keypoints(args) -> str | None:
+    """The one keypoint source of a track without --rig."""
+    if args.up:
+        raise UsageError("--up is the world's up axis of a --rig")
+    if args.keypoints and len(args.keypoints) > 1:
+        raise UsageError(
+            f"--keypoints: {len(args.keypoints)} keypoint sources; several cameras need --rig RIG (one source per camera)"
+        )
+    return args.keypoints[0] if args.keypoints else None
+
+
 def register_track(sub) -> None:
+    from ..rig import UP_AXES
+
     p = sub.add_parser("track", help="track 2D keypoints (COCO-17, OpenPose BODY_25, MediaPipe-33) in 3D")
     p.add_argument("model")
-    p.add_argument("--keypoints", help="keypoint JSON (or folder of OpenPose JSON); default: detect on --video")
+    p.add_argument(
+        "--keypoints",
+        nargs="+",
+        metavar="KP",
+        help="keypoint JSON (or folder of OpenPose JSON); default: detect on --video. With --rig one per "
+        "camera, in the rig's order, or NAME=PATH",
+    )
+    p.add_argument(
+        "--rig",
+        help="calibrated cameras seeing the person (Qualisys .qca.txt, EasyMocap intri.yml/extri.yml or their "
+        "folder, aniposelib/Pose2Sim .toml, .json list of cameras); outputs in the rig's world",
+    )
+    p.add_argument(
+        "--up",
+        choices=UP_AXES,
+        help="the rig world's up axis (default: z for Qualisys, else read off the cameras); a negative axis as --up=-z",
+    )
     p.add_argument(
         "--camera",
         help="camera file (.json, OpenCV .yml, .toml rig); with only K (no R, t) its pose is "
@@ -663,8 +751,20 @@ def register_track(sub) -> None:
     p.add_argument(
         "--robust", type=checks.positive_float, default=None, metavar="PX", help="Huber loss threshold (pixels)"
     )
-    p.add_argument("--overlay", action="store_true", help="also write an overlay strip PNG (needs the 'viz' extra)")
+    p.add_argument(
+        "--overlay", action="store_true", help="also write an overlay strip PNG, one per camera (needs the 'viz' extra)"
+    )
     p.add_argument("--frames", help="folder of the video's frames (.png/.jpg): overlay drawn on them, one PNG each")
+    p.add_argument(
+        "--masks",
+        metavar="DIR",
+        help="folder of foreground masks (.png, one per frame, the person bright): silhouettes tracked too",
+    )
+    p.add_argument(
+        "--background",
+        metavar="IMG",
+        help="an image of the empty scene: masks by background subtraction from --frames or --video, tracked too",
+    )
     p.add_argument(
         "--video",
         help="the video file (.mp4, .avi, ...): overlay drawn on its frames, written as a video "
@@ -912,4 +1012,5 @@ REGISTRY = [
     register_bench,
     register_demo,
     register_detect,
+    register_render,
 ]

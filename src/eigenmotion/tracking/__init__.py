@@ -5,7 +5,7 @@ from .energy import WindowEnergy
 from .layout import WindowLayout, frame_state_jacobian
 from .lm import LMOptions, LMResult, levenberg_marquardt
 from .options import RefineOptions, TrackerOptions
-from .priors import LinearPrior, PriorWeights, cadence, window_prior
+from .priors import LinearPrior, PriorWeights, WindowPrior, cadence, window_prior
 from .protocol import (
     CompiledWindow,
     JointObservations,
@@ -14,9 +14,10 @@ from .protocol import (
     ObservationTerm,
     ProjectionArrays,
     SeenByCameras,
+    UsesEstimate,
 )
 from .refine import BodyFit, fit_global, refine
-from .terms import Joint3DTerm, JointProjectionTerm
+from .terms import Joint3DTerm, JointProjectionTerm, MultiViewJointTerm
 from .trust import CALIBRATION, OutsideModel, TrustThresholds, outside_model
 from .window import Tracker, TrackResult
 
@@ -32,6 +33,7 @@ __all__ = [
     "LMResult",
     "LinearPrior",
     "Locates",
+    "MultiViewJointTerm",
     "ObservationTerm",
     "OutsideModel",
     "PriorWeights",
@@ -42,8 +44,10 @@ __all__ = [
     "Tracker",
     "TrackerOptions",
     "TrustThresholds",
+    "UsesEstimate",
     "WindowEnergy",
     "WindowLayout",
+    "WindowPrior",
     "cadence",
     "fit_global",
     "frame_state_jacobian",
