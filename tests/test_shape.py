@@ -230,3 +230,25 @@ def test_camera_files_without_a_pose_are_marked_as_intrinsics_only(tmp_path):
     (tmp_path / "full.json").write_text(json.dumps({"K": k, "R": np.eye(3).tolist(), "t": [0, 0, 4]}))
     assert not read_camera(tmp_path / "k.json").posed
     assert read_camera(tmp_path / "full.json").posed
+
+
+def test_a_fast_sequence_has_its_body_estimated_at_the_estimation_rate_then_every_frame_tracked():
+    from eigenmotion.tracking.pipeline import estimation_step, track_observations
+
+    assert estimation_step(120.0, 1000) == 4 and estimation_step(30.0, 1000) == 1 and estimation_step(60.0, 200) == 2
+    assert estimation_step(120.0, 100) == 1  # too few frames at a lower rate
+    n = 240
+    model, truth, cam, _, _ = _walk(n=n, fps=120.0)
+    kp = cam.project(truth)
+    height = stature(model.skeleton)
+
+    def make_terms(camera):
+        return [JointProjectionTerm(camera, kp, np.arange(19))]
+
+    out = track_observations(
+        model, make_terms, n, 120.0, cam, body=BodyFit(_prior(), height), options=TrackerOptions(components=None)
+    )
+    assert out.body_estimated and any("every 4th frame" in note for note in out.notes)
+    assert out.result.joints3d.shape == truth.shape and out.result.fps == 120.0
+    assert stature(out.result.skeleton) == pytest.approx(height, abs=0.01)
+    assert np.linalg.norm(out.result.joints3d - truth, axis=-1).mean() < 0.03

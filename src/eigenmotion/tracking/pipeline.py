@@ -10,7 +10,9 @@ what the user has, and says what it had to estimate:
   intrinsics are known (:mod:`eigenmotion.shape.ground`): a first pass from a level camera,
   then the sequence is tracked again from the estimated pose;
 - two passes whenever something is estimated: the second starts from the first's body (and
-  camera), so that the sliding window tracks with proportions near the person's;
+  camera), so that the sliding window tracks with proportions near the person's; a sequence
+  faster than ``ESTIMATION_FPS`` has them on every k-th frame, then every frame is tracked
+  with the body and camera so found;
 - the scale: from the person's height; else from the camera's height above the floor (a full
   camera, or a height the user gives), through the floor the tracked feet stand on; else the
   result is up to scale (the body at the prior's mean stature).
@@ -79,6 +81,51 @@ def _track(
     return result
 
 
+ESTIMATION_FPS = 30.0  # the rate the body and the camera are estimated at
+MIN_ESTIMATION_FRAMES = 60
+
+
+def estimation_step(fps: float, n_frames: int) -> int:
+    """Every how many frames a sequence is tracked while its body and camera are estimated:
+    frames at about ``ESTIMATION_FPS`` (at least ``MIN_ESTIMATION_FRAMES`` of them)."""
+    step = max(1, round(fps / ESTIMATION_FPS))
+    while step > 1 and -(-n_frames // step) < MIN_ESTIMATION_FRAMES:
+        step -= 1
+    return step
+
+
+def _estimate_then_track(
+    model, make_terms, n_frames, fps, camera, step, *, estimate_pose, body, camera_height, options, refinement, progress
+) -> TrackedSequence:
+    """A fast sequence: the body and the camera estimated on every ``step``-th frame (both
+    passes), then every frame tracked and refined with them held. At the rate the tracker's
+    and the refinement's weights were chosen at, the estimate does not bend the body to fit
+    what the model gets wrong in a stretch of frames (a standing start); held-out 10_04 at
+    120 fps, body estimated, full camera: 78 mm estimated on every frame, 16 mm this way."""
+    every = np.arange(0, n_frames, step)
+    part = track_observations(
+        model,
+        lambda cam: [term.subset(every) for term in make_terms(cam)],
+        len(every),
+        fps / step,
+        camera,
+        estimate_pose=estimate_pose,
+        body=body,
+        camera_height=camera_height,
+        options=options,
+        refinement=refinement,
+        progress=progress and (lambda stage: progress(stage + f" (every {step}th frame)")),
+    )
+    result = _track(
+        model, part.result.skeleton, make_terms(part.camera), n_frames, fps, options, refinement, None, progress
+    )
+    notes = [
+        *part.notes,
+        f"estimated on every {step}th frame ({fps / step:.0f} fps), then every frame tracked with them",
+    ]
+    return replace(part, result=result, notes=notes)
+
+
 def _camera_height(result: TrackResult, camera: Camera) -> float:
     """The camera's height above the floor the tracked feet stand on."""
     joints_cam = camera.to_camera(result.joints3d)
@@ -111,8 +158,24 @@ def track_observations(
     """
     if body is not None and refinement is None:
         raise ValueError("estimating the body needs the whole-sequence refinement")
-    notes: list[str] = []
     estimating_body = skeleton is None and body is not None
+    step = estimation_step(fps, n_frames) if (estimate_pose or estimating_body) else 1
+    if step > 1:
+        return _estimate_then_track(
+            model,
+            make_terms,
+            n_frames,
+            fps,
+            camera,
+            step,
+            estimate_pose=estimate_pose,
+            body=body,
+            camera_height=camera_height,
+            options=options,
+            refinement=refinement,
+            progress=progress,
+        )
+    notes: list[str] = []
     known_floor = not estimate_pose or camera_height is not None
     scale_from_floor = estimating_body and body is not None and body.height is None and known_floor
     if skeleton is None:
