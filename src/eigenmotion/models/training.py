@@ -171,6 +171,7 @@ def _given_cuts(keys: list, trimmed: int, cyclic: bool, n_frames: int, where: st
     return cuts
 
 
+@one_blas_thread()  # small matrices: threads only cost time
 def learn_motions(
     trials: Sequence[Motion | Path | tuple[str, Motion | Path]],
     activity: str,
@@ -235,39 +236,6 @@ def learn_motions(
         For every trial that is skipped (unreadable, not retargetable, no cycle found), by name,
         and for every bad cycle found.
     """
-    with one_blas_thread():  # small matrices: threads only cost time
-        return _learn_motions(
-            trials,
-            activity,
-            n_samples=n_samples,
-            variance=variance,
-            n_components=n_components,
-            cyclic=cyclic,
-            progress=progress,
-            key_frames=key_frames,
-            native=native,
-            mirror=mirror,
-            read=read,
-            keep_outliers=keep_outliers,
-            prepare=prepare,
-        )
-
-
-def _learn_motions(
-    trials: Sequence[Motion | Path | tuple[str, Motion | Path]],
-    activity: str,
-    n_samples: int | None = None,
-    variance: float = 0.9,
-    n_components: int | None = None,
-    cyclic: bool | None = None,
-    progress: Callable[[int, int, str], None] | None = None,
-    key_frames: dict[str, list[list[int]]] | None = None,
-    native: bool = False,
-    mirror: bool = False,
-    read: Callable[[Path], Motion] | None = None,
-    keep_outliers: bool = False,
-    prepare: Callable[[Path | Motion], PreparedTrial] | None = None,
-) -> tuple[MotionModel, LearnReport]:
     started = time.perf_counter()
     cyc = is_cyclic(activity) if cyclic is None else cyclic
     n = n_samples or DEFAULT_SAMPLES[cyc]
