@@ -12,9 +12,10 @@ from pathlib import Path
 import numpy as np
 
 from .. import data
+from ..batch import TaskFailure, failures
 from ..cameras import Camera
 from ..errors import MotionFileError
-from ..evaluation import SequenceResult, aggregate, evaluate_sequence
+from ..evaluation import SequenceResult, aggregate, evaluate_sequence, evaluate_sequences
 from ..io import find_motion_files, load_motion, read_camera, write_bvh
 from ..models import MotionModel
 from ..pipelines import learn
@@ -252,32 +253,43 @@ def _stage_progress(path: Path):
 def _evaluate(args) -> int:
     model = MotionModel.load(args.model)
     files = _motion_files(args.mocap, "MOCAP")
-    results = []
+    options = dict(
+        options=_tracker_options(args),
+        joints=args.joints,
+        noise_px=args.noise_px,
+        drop=args.drop,
+        seed=args.seed,
+        view=args.view,
+        skeleton=args.skeleton,
+        every=args.every,
+        global_style=args.global_style,
+        refinement=_refinement(args),
+        camera=args.camera,
+        focal_scale=args.focal_scale,
+        elevation=args.elevation,
+        cues=args.cues,
+        drop_runs=args.drop_runs,
+    )
     with Outputs(inputs=[args.model, *files]) as out:
         json_out = out.file(args.json, "--json") if args.json else None
         npz_dir = out.folder(args.output, "--output") if args.output else None
-        for f in files:
-            seq, _ = evaluate_sequence(
-                model,
-                f,
-                _tracker_options(args),
-                joints=args.joints,
-                noise_px=args.noise_px,
-                drop=args.drop,
-                seed=args.seed,
-                view=args.view,
-                skeleton=args.skeleton,
-                every=args.every,
-                global_style=args.global_style,
-                refinement=_refinement(args),
-                camera=args.camera,
-                focal_scale=args.focal_scale,
-                elevation=args.elevation,
-                progress=_stage_progress(f),
-                cues=args.cues,
-                drop_runs=args.drop_runs,
-            )
-            results.append(seq)
+        pooled = args.workers > 1 or args.scheduler is not None
+        outcome = evaluate_sequences(
+            model,
+            files,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            progress=_task_progress if pooled else None,
+            stage_progress=None if pooled else _stage_progress,
+            **options,
+        )
+        failed = failures(outcome)
+        if failed and len(failed) == len(files):
+            raise ValueError(str(failed[0]) if len(files) == 1 else f"every sequence failed; the first: {failed[0]}")
+        results = [r for r in outcome if not isinstance(r, TaskFailure)]
+        for f, seq in zip(files, outcome, strict=True):
+            if isinstance(seq, TaskFailure):
+                continue
             print(
                 f"{f.name}: {seq.frames} frames, 2D {seq.mean_2d_px:.2f} px, 3D {seq.mean_3d_mm:.1f} mm "
                 f"(MPJPE {seq.mpjpe_mm:.1f}, PA-MPJPE {seq.pa_mpjpe_mm:.1f}), "
@@ -299,12 +311,23 @@ def _evaluate(args) -> int:
             + (f" (focal x {args.focal_scale:g})" if args.focal_scale != 1.0 else "")
             + f", cues {'+'.join(args.cues)}"
         )
+        for failure in failed:
+            print(f"eigenmotion: error: {failure}", file=sys.stderr)
+        if failed:
+            summary["failed"] = [{"name": fl.name, "error": fl.error} for fl in failed]
         if json_out is not None:
             json_out.write_text(json.dumps(summary, indent=2))
         written = out.commit()
     if written:
         print("\n".join(describe(written)))
+    if failed:
+        print(f"eigenmotion: {len(failed)} of {len(files)} sequences failed; the others are written", file=sys.stderr)
+        return 1
     return 0
+
+
+def _task_progress(done: int, total: int, name: str) -> None:
+    print(f"[{done}/{total}] {name}", file=sys.stderr, flush=True)
 
 
 def npz_arrays(seq: SequenceResult) -> dict:
@@ -393,7 +416,23 @@ def register_evaluate(sub) -> None:
     p.add_argument("--global", dest="global_style", action="store_true", help="refine with one style for the sequence")
     p.add_argument("--json", type=checks.output_path, help="summary JSON file")
     p.add_argument("--output", type=checks.output_path, help="folder for per-sequence npz")
+    _add_batch_options(p)
     p.set_defaults(run=_evaluate)
+
+
+def _add_batch_options(p) -> None:
+    where = p.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers",
+        type=checks.positive_int,
+        default=1,
+        help="sequences evaluated at once on this machine, one process each (default 1: in this process)",
+    )
+    where.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="send the sequences to a Dask cluster's scheduler, e.g. tcp://HOST:8786 (extra 'cluster')",
+    )
 
 
 TRACK_SUFFIXES = (".bvh", ".npz", ".json")

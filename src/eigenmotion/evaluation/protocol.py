@@ -19,7 +19,7 @@ MPJPE and the Procrustes-aligned PA-MPJPE (per frame: rotation, translation and 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property, partial
 from pathlib import Path
@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
+from ..batch import Task, run_tasks
 from ..cameras import Camera
 from ..io import load_motion
 from ..kinematics import forward_with_frames
@@ -447,6 +448,40 @@ def evaluate_sequence(
     terms = make_terms(out.camera)
     judged = outside_model(Tracker(model, out.result.skeleton, opts), terms, out.result, refinement=refinement)
     return score(seq, out.result, seconds, out.camera, inputs, judged), out.result
+
+
+def evaluate_file(model: MotionModel, path: str | Path, **options) -> SequenceResult:
+    """:func:`evaluate_sequence` of one file, its errors only (a batch task's result)."""
+    return evaluate_sequence(model, path, **options)[0]
+
+
+def evaluate_sequences(
+    model: MotionModel,
+    paths: Sequence[str | Path],
+    *,
+    workers: int = 1,
+    scheduler: object | None = None,
+    progress: Callable[[int, int, str], None] | None = None,
+    stage_progress: Callable[[Path], Callable[[str], Callable[[int, int], None]]] | None = None,
+    **options,
+) -> list:
+    """:func:`evaluate_sequence` of every file as an independent task (:mod:`eigenmotion.batch`):
+    in this process, on ``workers`` local processes or on a Dask ``scheduler``. Returns, in the
+    order of ``paths``, each file's :class:`SequenceResult` or the
+    :class:`~eigenmotion.batch.TaskFailure` naming it; the same numbers however it is run.
+    ``progress(done, total, name)`` per file; ``stage_progress(path)`` gives the per-stage
+    progress of :func:`evaluate_sequence`, in this process only."""
+    local = workers == 1 and scheduler is None
+    tasks = [
+        Task(
+            Path(p).name,
+            evaluate_file,
+            (model, p),
+            {**options, "progress": stage_progress(Path(p))} if local and stage_progress else options,
+        )
+        for p in paths
+    ]
+    return run_tasks(tasks, workers, scheduler, progress)
 
 
 def projection_terms(camera: Camera, keypoints: NDArray, joints: NDArray) -> list[JointProjectionTerm]:
