@@ -15,7 +15,11 @@ from eigenmotion.evaluation import evaluate_sequences
 from eigenmotion.pipelines import learn
 from tests.conftest import bundled
 
-DIVISIONS = [Task("a", operator.truediv, (1.0, 4.0)), Task("zero", operator.truediv, (1.0, 0.0)), Task("b", pow, (2, 10))]
+DIVISIONS = [
+    Task("a", operator.truediv, (1.0, 4.0)),
+    Task("zero", operator.truediv, (1.0, 0.0)),
+    Task("b", pow, (2, 10)),
+]
 
 
 @pytest.mark.parametrize("workers", [1, 2])
