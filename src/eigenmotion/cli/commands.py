@@ -908,14 +908,21 @@ def _bench(args) -> int:
             f"{len(paths)} sequences, every {args.every}. frame(s); same model, likelihood and initialisation; "
             f"skeleton {args.skeleton}, camera {args.camera}"
         )
-        print(f"{'method':16s}{'frames/s':>12s}{'3D mm':>10s}{'MPJPE':>8s}{'2D px':>9s}{'fps ratio LM/method':>22s}")
+        print(
+            f"{'method':16s}{'frames/s':>12s}{'3D mm':>10s}{'MPJPE':>8s}{'2D px':>9s}{'fps ratio LM/method':>22s}"
+            f"{'of kinematics':>15s}"
+        )
         for name, r in result["methods"].items():
             print(
                 f"{name:16s}{r['fps']:12.1f}{r['mean_3d_mm']:10.1f}{r['mpjpe_mm']:8.1f}{r['mean_2d_px']:9.2f}"
-                f"{lm['fps'] / r['fps']:22.1f}"
+                f"{lm['fps'] / r['fps']:22.1f}{100 * r['kinematics_fraction']:14.2f}%"
             )
         print(f"speed-up of LM over the annealed particle filter: {result['speedup_vs_annealed_pf']:.1f}x")
-        print(f"LM tracking alone (without its start search): {result['lm_track_only_fps']:.0f} frames/s")
+        print(
+            f"LM tracking alone (without its start search): {result['lm_track_only_fps']:.0f} frames/s, "
+            f"{100 * result['lm_track_only_kinematics_fraction']:.2f} % of the kinematics kernel's "
+            f"{result['kinematics_fps']:.0f} frames/s in this run (FK + Jacobian, 3-frame calls)"
+        )
         if json_out is not None:
             json_out.write_text(json.dumps(result, indent=2))
         written = out.commit()

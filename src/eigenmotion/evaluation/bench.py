@@ -25,6 +25,23 @@ from .protocol import (
 )
 
 
+def kinematics_rate(min_seconds: float = 0.5) -> float:
+    """Frames/s of the compiled forward kinematics + Jacobian of the canonical body in 3-frame
+    calls (the window's shape), measured now: the machine's reference rate for ``bench``."""
+    from ..kinematics import forward_with_jacobian
+    from ..retarget.canonical import canonical_skeleton
+
+    skel = canonical_skeleton()
+    rng = np.random.default_rng(0)
+    t, r, a = rng.normal(size=(3, 3)), 0.3 * rng.normal(size=(3, 3)), 0.3 * rng.normal(size=(3, skel.n_dofs))
+    forward_with_jacobian(skel, t, r, a)  # compiled before the clock
+    calls, started = 0, time.perf_counter()
+    while (elapsed := time.perf_counter() - started) < min_seconds or calls == 0:
+        forward_with_jacobian(skel, t, r, a)
+        calls += 1
+    return 3 * calls / elapsed
+
+
 def run_bench(
     model: MotionModel,
     paths: Sequence[str | Path],
@@ -49,7 +66,9 @@ def run_bench(
     height and ``lm_refined`` estimates the proportions; with a camera other than ``"full"``
     the camera's pose is first estimated by the LM pipeline (its time counted for every
     method) and every method tracks through that camera. ``progress(done, total)`` is told
-    after each method on each sequence."""
+    after each method on each sequence. ``kinematics_fps`` is the kinematics kernel's own rate
+    (:func:`kinematics_rate`) in the same run, and each method's ``kinematics_fraction`` its
+    frames/s over that: figures that carry from one machine to another."""
     if skeleton not in SKELETONS or camera not in CAMERAS:
         raise ValueError(f"skeleton must be one of {SKELETONS}, camera one of {CAMERAS}")
     condensation = condensation or ParticleOptions(particles=2000, layers=1)
@@ -134,8 +153,13 @@ def run_bench(
             "mean_2d_px": agg["mean_2d_px"],
             "frames": agg["frames"],
         }
+    kin = kinematics_rate()
+    for entry in methods.values():
+        entry["kinematics_fraction"] = entry["fps"] / kin
     return {
         "methods": methods,
+        "kinematics_fps": kin,
+        "lm_track_only_kinematics_fraction": track_only[1] / max(track_only[0], 1e-12) / kin,
         "speedup_vs_annealed_pf": methods["lm"]["fps"] / max(methods["annealed_pf"]["fps"], 1e-12),
         "speedup_vs_condensation": methods["lm"]["fps"] / max(methods["condensation"]["fps"], 1e-12),
         "lm_track_only_fps": track_only[1] / max(track_only[0], 1e-12),
