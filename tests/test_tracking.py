@@ -172,6 +172,12 @@ def test_divergence_detection_flags_bad_windows():
     far_style = good.copy()
     far_style[:m] = 100 * tr.style_sd
     assert tr.diverged(far_style, 10.0, [10.0] * 6, [term], frames)
+    # far out but steady (a person far from the training people) is not a divergence; running
+    # away from the committed style is
+    steady = far_style[:m] * 0.999  # 0.17 prior sds nearer than the window
+    assert not tr.diverged(far_style, 10.0, [10.0] * 6, [term], frames, style_before=steady)
+    assert tr.diverged(far_style, 10.0, [10.0] * 6, [term], frames, style_before=0.5 * far_style[:m])
+    assert not tr.diverged(good, 10.0, [10.0] * 6, [term], frames, style_before=far_style[:m])
     assert tr.diverged(good, 10_000.0, [10.0] * 6, [term], frames)  # cost jump
     nan = good.copy()
     nan[0] = np.nan

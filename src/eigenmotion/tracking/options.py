@@ -34,7 +34,8 @@ class TrackerOptions:
     research_s : at most one fresh phase/heading search per this many seconds
     init_phases : phases of the start search's grid (cyclic models)
     init_headings : headings of the start search's grid
-    max_style_sd : a style further than this (plus sqrt(m)) prior sds from the mean diverged
+    max_style_sd : a style further than this (plus sqrt(m)) prior sds from the mean diverged,
+        when it is also ``max_style_jump`` prior sds further out than the last committed frame's
     max_rate : highest frame rate (Hz) the window runs at; faster sequences are tracked on
         every k-th frame, k = floor(fps / max_rate), and interpolated (the refinement then fits
         every frame); None: every frame. The settings were chosen at 30 frames/s
@@ -55,6 +56,7 @@ class TrackerOptions:
     init_phases: int = 12
     init_headings: int = 8
     max_style_sd: float = 6.0
+    max_style_jump: float = 1.0
     max_rate: float | None = 30.0
 
 

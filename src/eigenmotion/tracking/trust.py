@@ -65,7 +65,7 @@ class TrustThresholds:
 # score, 1.25 x the 99th percentile over the frames of the walks tracked within 50 mm (24 of 26).
 # Held-out subjects (35, 10) were not used. The scores are in each model's own units (prior
 # sds, cadences, noise levels); other models use these thresholds too, uncalibrated for them.
-CALIBRATION = TrustThresholds(style=9.44, phase=1.8, residual=2.54, angles=2.53, restarts=8.82)
+CALIBRATION = TrustThresholds(style=3.18, phase=0.42, residual=2.31, angles=1.56, restarts=2.21)
 
 
 @dataclass

@@ -118,6 +118,11 @@ class _Run:
         h = slice(max(self.history_from, t - 2), t)
         return self.mu[h], self.g[h]
 
+    def committed_style(self, t: int) -> NDArray | None:
+        """The style committed at the frame before t (None at the first frame, or after a
+        fresh start forgot the history)."""
+        return self.alpha[t - 1] if t > self.history_from else None
+
 
 @dataclass(frozen=True, eq=False)
 class _Framewise:
@@ -271,7 +276,7 @@ class Tracker:
             energy = self.window_energy(window_terms, frames, fps, *run.history(t), run.alpha_hat, run.activity[frames])
             res = levenberg_marquardt(energy, s0, lm_opt)
             stalled = self._stalled(run.mu[run.history_from : t], run.activity[run.history_from : t], fps)
-            if stalled or self.diverged(res.x, res.cost / f, run.recent, terms, frames):
+            if stalled or self.diverged(res.x, res.cost / f, run.recent, terms, frames, run.committed_style(t)):
                 res = self._recover(run, t, energy, res, stalled)
             self._commit(run, t, f, res)
             if progress and (t % 25 == 0 or t == n_frames - 1):
@@ -417,7 +422,8 @@ class Tracker:
         if res2.cost < res.cost:
             res = res2
         may_search = t - run.last_search >= fps * o.research_s
-        if not may_search or not (stalled or self.diverged(res.x, res.cost / f, run.recent, run.terms, energy.frames)):
+        lost = self.diverged(res.x, res.cost / f, run.recent, run.terms, energy.frames, run.committed_style(t))
+        if not may_search or not (stalled or lost):
             return res
         run.last_search = t
         root = run.g[t - 1, :3] if t > 0 else None
@@ -472,16 +478,34 @@ class Tracker:
         expected = self.cadence(fps)[0] * float(np.sum(activity[-n:]))
         return expected > 0.2 and (mu_hist[-1] - mu_hist[-n - 1]) < 0.25 * expected
 
-    def diverged(self, s: NDArray, per_frame: float, recent: Sequence[float], terms, frames: NDArray) -> bool:
+    def style_distance(self, alpha: NDArray) -> float:
+        """The style's distance from the mean in prior sds (its square is chi-square with m
+        dofs under the prior)."""
+        return float(np.sqrt(np.sum((np.asarray(alpha) / self.style_sd) ** 2)))
+
+    def diverged(
+        self,
+        s: NDArray,
+        per_frame: float,
+        recent: Sequence[float],
+        terms,
+        frames: NDArray,
+        style_before: NDArray | None = None,
+    ) -> bool:
         """Whether a window's solution ``s`` (cost ``per_frame`` per frame, after the recent
-        per-frame costs ``recent``) went wrong: NaN, a style far outside the prior, a cost jump,
-        or the root behind (or at) a camera that is meant to see it."""
+        per-frame costs ``recent``) went wrong: NaN, a style far outside the prior and running
+        away (further than ``max_style_jump`` beyond the last committed style,
+        ``style_before``; a person who is simply far from the training people, at a steady
+        style, is not a divergence), a cost jump, or the root behind (or at) a camera that is
+        meant to see it."""
         if not np.all(np.isfinite(s)):
             return True
         layout = WindowLayout(self.m, len(frames))
         alpha, _, g = layout.unpack(s)
-        # prior distance of the style; under the prior its square is chi-square with m dofs
-        if np.sqrt(np.sum((alpha / self.style_sd) ** 2)) > self.opt.max_style_sd + np.sqrt(self.m):
+        far = self.style_distance(alpha)
+        if far > self.opt.max_style_sd + np.sqrt(self.m) and (
+            style_before is None or far > self.style_distance(style_before) + self.opt.max_style_jump
+        ):
             return True
         if len(recent) >= 5 and per_frame > self.opt.divergence_factor * (np.median(recent) + 1.0):
             return True
