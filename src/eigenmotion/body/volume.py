@@ -133,9 +133,10 @@ class BodyVolume:
     def n_parts(self) -> int:
         return len(self.names)
 
-    def place(self, body: PosedBody) -> PlacedVolume:
+    def place(self, body: PosedBody, axes_derivatives: bool = True) -> PlacedVolume:
         """The ellipsoids on a posed body: world centres and axes, with their derivatives
-        when ``body`` has them."""
+        when ``body`` has them (the axes' only with ``axes_derivatives``: they are the part's
+        frame turning, ``body.rotation_jacobian``, which a caller may use directly)."""
         g = body.frames[:, self.joints]  # (F, K, 3, 3)
         lam = self.blend[:, None]
         arm = np.einsum("fkab,kb->fka", g, self.centres)
@@ -147,7 +148,8 @@ class BodyVolume:
             lam4 = lam[:, :, None]
             d_centres = (1 - lam4) * body.jacobian[:, self.joints] + lam4 * body.jacobian[:, self.far]
             d_centres = d_centres + _cross_columns(w, arm)
-            d_axes = np.stack([_cross_columns(w, axes[..., c]) for c in range(3)], axis=-2)  # (F, K, 3, 3, P)
+            if axes_derivatives:
+                d_axes = np.stack([_cross_columns(w, axes[..., c]) for c in range(3)], axis=-2)  # (F, K, 3, 3, P)
         return PlacedVolume(self, centres, axes, d_centres, d_axes)
 
 

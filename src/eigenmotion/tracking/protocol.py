@@ -18,6 +18,8 @@ Capabilities (checked with ``isinstance``, all ``runtime_checkable``):
   joint-projection kernel (the hot path);
 - :class:`KnownNoise`: the term's weights are its noise model, which the refinement must not
   re-estimate from the residuals;
+- :class:`Coarsens`: the term has a lighter version (fewer samples) for the start search,
+  which solves the first window for a whole grid of phases and headings;
 - :class:`UsesEstimate`: the term's data depend on the current estimate of the frames before
   (optical flow: points of the body at t - 1 matched into frame t); the window and the
   refinement hand it that estimate and use the term it returns, whose residuals are again
@@ -118,6 +120,15 @@ class UsesEstimate(Protocol):
         """The term for ``frames`` (F,) given ``previous``, the body posed at ``frames - 1``
         (F frames; ignored where a frame is 0). The returned term is asked about those
         frames only, numbered as here."""
+        ...
+
+
+@runtime_checkable
+class Coarsens(Protocol):
+    """A term that can stand in for itself, lighter, in the start search."""
+
+    def coarse(self) -> ObservationTerm:
+        """The same observations, fewer of them (the same frames and units)."""
         ...
 
 

@@ -28,7 +28,7 @@ from .layout import WindowLayout
 from .lm import LMOptions, LMResult, levenberg_marquardt
 from .options import TrackerOptions
 from .priors import PriorWeights, WindowPrior, cadence
-from .protocol import ObservationTerm, SeenByCameras, UsesEstimate
+from .protocol import Coarsens, ObservationTerm, SeenByCameras, UsesEstimate
 
 
 def joint_positions(skel: Skeleton, g: NDArray, angles: NDArray, chunk: int = 4096) -> NDArray:
@@ -543,7 +543,9 @@ class Tracker:
         """Best of a grid of phases x headings, each refined on the window at ``start``.
 
         ``phases`` fixes the start phase and rate (two values: mu at ``start`` and ``start + 1``).
+        Terms that offer a lighter version for the search (:class:`Coarsens`) search with it.
         """
+        terms = [term.coarse() if isinstance(term, Coarsens) else term for term in terms]
         if self.m > INIT_COMPONENTS:
             # the grid starts from the mean style: search with few eigen-motions, pad the rest with 0
             sub = Tracker(self.model.with_components(INIT_COMPONENTS), self.skel, replace(self.opt, components=None))
