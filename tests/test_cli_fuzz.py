@@ -144,7 +144,8 @@ def run_case(argv: list[str], out: Path, capsys, expect: int = 2, names: tuple[s
     code = main(argv)
     captured = capsys.readouterr()
     err = captured.err
-    lines = err.splitlines()
+    # what the command said of its results before it failed (notes, warnings) is not the error
+    lines = [line for line in err.splitlines() if not line.startswith(("note: ", "warning: "))]
     problems = []
     if code != expect:
         problems.append(f"exit code {code}, expected {expect}")
