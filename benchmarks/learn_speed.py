@@ -35,6 +35,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--cache", help="cache folder to use and keep (default: a fresh temporary one)")
+    ap.add_argument("--workers", type=int, default=0, help="also learn cold on this many worker processes")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     try:
@@ -74,6 +75,16 @@ def main() -> None:
         f"learn, warm: {' '.join(f'{w:.2f}' for w in warm)} s (best {min(warm):.2f} s, median {np.median(warm):.2f} s); "
         f"read alone: {t2 - t0:.2f} s; largest difference from the cold model {diff:.1e}"
     )
+    if args.workers > 1 and CACHE_ENV:
+        os.environ[CACHE_ENV] = tempfile.mkdtemp(prefix="eigenmotion-cache-")  # cold again
+        start = time.perf_counter()
+        pooled, _ = learn(trials, "walk", workers=args.workers)
+        t_pool = time.perf_counter() - start
+        same = np.array_equal(pooled.pca.eigen_motions_, first.pca.eigen_motions_)
+        print(
+            f"learn, cold on {args.workers} worker processes: {t_pool:.2f} s ({cold / t_pool:.2f}x the cold serial run); "
+            f"the same model: {same}"
+        )
 
 
 if __name__ == "__main__":

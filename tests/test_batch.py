@@ -96,3 +96,19 @@ def test_evaluate_with_workers_writes_the_good_sequences_and_names_the_bad_one(s
     assert main(["evaluate", str(model_file), str(bad), "--json", str(tmp_path / "none.json")]) == 2
     assert not (tmp_path / "none.json").exists()
     assert main([*args[:-1], "0"]) == 2  # --workers 0
+
+
+def test_learning_with_workers_gives_the_serial_model(tmp_path, monkeypatch):
+    monkeypatch.setenv("EIGENMOTION_CACHE", "off")  # every file retargeted by a task, not read from a cache
+    files = [bundled("07_01"), bundled("08_01"), bundled("02_01")]
+    serial, rep = learn(files, "walk")
+    pooled, rep2 = learn(files, "walk", workers=2)
+    np.testing.assert_array_equal(pooled.pca.basis, serial.pca.basis)
+    np.testing.assert_array_equal(pooled.pca.mean_, serial.pca.mean_)
+    assert [s.trial for s in rep2.segments] == [s.trial for s in rep.segments]
+    # a file no task could read is reported as learning always did: skipped with its reason
+    bad = tmp_path / "broken.bvh"
+    bad.write_text("HIERARCHY\nROOT hips\n{\n")
+    with pytest.warns(UserWarning, match="broken.bvh"):
+        _, rep3 = learn([*files, bad], "walk", workers=2)
+    assert len(rep3.segments) == len(rep.segments)

@@ -141,6 +141,8 @@ def _learn(args) -> int:
                     native=args.native,
                     mirror=args.mirror,
                     keep_outliers=args.keep_outliers,
+                    workers=args.workers,
+                    scheduler=args.scheduler,
                 )
             except ValueError as exc:
                 if args.components and "n_components" in str(exc):  # known only once the motions are cut
@@ -185,6 +187,7 @@ def register_learn(sub) -> None:
     p.add_argument("--native", action="store_true", help="learn on the files' own joint angles (one family)")
     p.add_argument("--mirror", action="store_true", help="also learn from every trial mirrored left to right")
     p.add_argument("--keep-outliers", action="store_true", help="keep the bad cycles found (spikes, outliers)")
+    _add_batch_options(p, "files read and retargeted")
     p.set_defaults(run=_learn)
 
 
@@ -416,22 +419,22 @@ def register_evaluate(sub) -> None:
     p.add_argument("--global", dest="global_style", action="store_true", help="refine with one style for the sequence")
     p.add_argument("--json", type=checks.output_path, help="summary JSON file")
     p.add_argument("--output", type=checks.output_path, help="folder for per-sequence npz")
-    _add_batch_options(p)
+    _add_batch_options(p, "sequences evaluated")
     p.set_defaults(run=_evaluate)
 
 
-def _add_batch_options(p) -> None:
+def _add_batch_options(p, what: str) -> None:
     where = p.add_mutually_exclusive_group()
     where.add_argument(
         "--workers",
         type=checks.positive_int,
         default=1,
-        help="sequences evaluated at once on this machine, one process each (default 1: in this process)",
+        help=f"{what} at once on this machine, one process each (default 1: in this process)",
     )
     where.add_argument(
         "--scheduler",
         metavar="ADDRESS",
-        help="send the sequences to a Dask cluster's scheduler, e.g. tcp://HOST:8786 (extra 'cluster')",
+        help=f"{what} on a Dask cluster: its scheduler's address, e.g. tcp://HOST:8786 (extra 'cluster')",
     )
 
 
