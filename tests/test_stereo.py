@@ -136,3 +136,54 @@ def test_the_compiled_stereo_pass_equals_its_reference(residual):
         np.testing.assert_allclose(jac, jac_ref, atol=1e-8)
     r_only, none = term.residuals(np.arange(3), pose_body(skel, g[:, :3], g[:, 3:], angles))
     assert none is None and r_only.shape == r.shape
+
+
+def _write_ply(path, pts, fmt="ascii", extra=True):
+    """A PLY with a leading face-free element layout: vertex x y z (+ a colour when ``extra``)."""
+    props = ["property float x", "property float y", "property float z"] + (["property uchar red"] if extra else [])
+    head = ["ply", f"format {fmt} 1.0", "comment test", f"element vertex {len(pts)}", *props, "end_header"]
+    if fmt == "ascii":
+        rows = [" ".join(f"{v:.6f}" for v in p) + (" 200" if extra else "") for p in pts]
+        path.write_text("\n".join(head + rows) + "\n")
+        return
+    order = "<" if fmt == "binary_little_endian" else ">"
+    fields = [("x", order + "f4"), ("y", order + "f4"), ("z", order + "f4")] + ([("red", "u1")] if extra else [])
+    rec = np.zeros(len(pts), dtype=fields)
+    for k, c in enumerate("xyz"):
+        rec[c] = pts[:, k]
+    path.write_bytes(("\n".join(head) + "\n").encode() + rec.tobytes())
+
+
+def test_point_clouds_are_read_from_npy_and_ply_files_in_frame_order(tmp_path):
+    from eigenmotion.errors import MotionFileError
+    from eigenmotion.io import read_point_cloud, read_point_clouds
+
+    rng = np.random.default_rng(0)
+    clouds = [rng.normal(size=(n, 3)).astype(np.float32).astype(float) for n in (5, 7, 6, 4)]
+    np.save(tmp_path / "frame_2.npy", clouds[1])
+    np.save(tmp_path / "frame_10.npy", clouds[3])  # after frame_2: numbers sort as numbers
+    _write_ply(tmp_path / "frame_1.ply", clouds[0])
+    _write_ply(tmp_path / "frame_3.ply", clouds[2], "binary_little_endian")
+    got = read_point_clouds(tmp_path)
+    assert [len(c) for c in got] == [5, 7, 6, 4]
+    for a, b in zip(got, clouds, strict=True):
+        np.testing.assert_allclose(a, b, atol=1e-6)
+    _write_ply(tmp_path / "big.ply", clouds[0], "binary_big_endian", extra=False)
+    np.testing.assert_allclose(read_point_cloud(tmp_path / "big.ply"), clouds[0], atol=1e-6)
+    padded = PointClouds.from_frames(got, max_points=6)
+    assert padded.points.shape == (4, 6, 3) and padded.valid().sum(1).tolist() == [5, 6, 6, 4]
+    # bad files name themselves (and the line, where there is one)
+    (tmp_path / "bad").mkdir()
+    bad = tmp_path / "bad" / "b.ply"
+    bad.write_text(
+        "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n1 two 3\n"
+    )
+    with pytest.raises(MotionFileError, match=r"b\.ply:9: vertex 1"):
+        read_point_cloud(bad)
+    np.save(tmp_path / "bad" / "flat.npy", np.zeros((4, 2)))
+    with pytest.raises(MotionFileError, match=r"flat\.npy: a point cloud must be .* shape \(n, 3\)"):
+        read_point_cloud(tmp_path / "bad" / "flat.npy")
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(MotionFileError, match="no point cloud files"):
+        read_point_clouds(empty)

@@ -11,6 +11,7 @@ from .acclaim import find_asf, load_acclaim, read_amc, read_asf
 from .bvh import read_bvh, write_bvh
 from .camera_files import read_camera, read_cameras, write_camera, write_cameras
 from .cmu_mat import read_cmu_mat
+from .point_clouds import read_point_cloud, read_point_clouds
 from .rig_files import read_easymocap, read_qualisys, read_rig
 from .rig_keypoints import RigKeypoints, combine_views, read_rig_keypoints
 
@@ -27,6 +28,8 @@ __all__ = [
     "read_cameras",
     "read_cmu_mat",
     "read_easymocap",
+    "read_point_cloud",
+    "read_point_clouds",
     "read_qualisys",
     "read_rig",
     "read_rig_keypoints",
