@@ -490,3 +490,43 @@ def test_track_with_masks_or_a_background(model_file, tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "100x100 mask for a 640x480 camera" in err[0]
     assert not (tmp_path / "bad").exists()
+
+
+def test_track_from_point_clouds_in_a_z_up_world(model_file, tmp_path, capsys):
+    from eigenmotion.body import BodyVolume
+    from eigenmotion.evaluation.protocol import synthetic_sequence
+    from eigenmotion.kinematics import pose_body
+
+    seq = synthetic_sequence(bundled("07_01"), every=4)
+    m = seq.truth_canonical[:24]
+    body = pose_body(m.skeleton, m.root_position, m.root_rotation, m.angles)
+    vol = BodyVolume.from_skeleton(m.skeleton)
+    rng = np.random.default_rng(0)
+    parts = rng.integers(0, vol.n_parts, size=(len(m), 500))
+    sphere = rng.normal(size=(len(m), 500, 3))
+    sphere /= np.linalg.norm(sphere, axis=-1, keepdims=True)
+    x, _ = vol.place(body).points_at(parts, sphere)
+    x = x + rng.normal(scale=0.01, size=x.shape)
+    to_user = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])  # the user's world is z up
+    clouds = tmp_path / "clouds"
+    clouds.mkdir()
+    for t in range(len(m)):
+        np.save(clouds / f"frame_{t}.npy", x[t] @ to_user.T)
+    out = tmp_path / "out" / "walk"
+    assert main(["track", str(model_file), "--points", str(clouds), "--up", "z", "-o", str(out)]) == 0
+    summary = json.loads((tmp_path / "out" / "walk.json").read_text())
+    joints = np.array(summary["joints3d"])
+    truth = body.positions @ to_user.T
+    # measured: 11.4 mm; the stature estimated from the clouds 1.664 m against the walker's 1.675
+    assert joints.shape == truth.shape and np.linalg.norm(joints - truth, axis=-1).mean() < 0.03
+    assert summary["points"]["up"] == "z" and summary["body"]["estimated"]
+    assert any("its height too" in n for n in summary["notes"])
+    assert len(load_motion(tmp_path / "out" / "walk.bvh")) == len(m)
+    # what does not go with clouds, and a folder without any, are refused
+    cam = tmp_path / "cam.json"
+    write_camera(cam, seq.camera)
+    assert main(["track", str(model_file), "--points", str(clouds), "--camera", str(cam), "-o", str(out)]) == 2
+    assert "--camera does not go with --points" in capsys.readouterr().err
+    (tmp_path / "none").mkdir()
+    assert main(["track", str(model_file), "--points", str(tmp_path / "none"), "-o", str(tmp_path / "x")]) == 2
+    assert "no point cloud files" in capsys.readouterr().err

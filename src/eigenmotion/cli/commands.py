@@ -474,10 +474,16 @@ def _track(args) -> int:
     from ..tracking import BodyFit, JointProjectionTerm, Tracker
     from ..tracking.pipeline import track_observations
 
+    if args.rig and args.points:
+        raise UsageError("give either --rig (cameras' keypoints) or --points (3D point clouds), not both")
     if args.rig:
         from .track_rig import track_rig
 
         return track_rig(args)
+    if args.points:
+        from .track_points import track_points
+
+        return track_points(args)
     args.keypoints = _one_camera_keypoints(args)
     if args.frames and args.video:
         raise UsageError("give the video's frames either as --frames DIR or as --video FILE, not both")
@@ -743,6 +749,12 @@ def register_track(sub) -> None:
         metavar="KP",
         help="keypoint JSON (or folder of OpenPose JSON); default: detect on --video. With --rig one per "
         "camera, in the rig's order, or NAME=PATH",
+    )
+    p.add_argument(
+        "--points",
+        metavar="DIR",
+        help="a folder of 3D point clouds, one .npy (n x 3) or .ply per frame, metres (a depth sensor, stereo): "
+        "fitted with the implicit-surface body; --up gives the clouds' up axis (default y)",
     )
     p.add_argument(
         "--rig",

@@ -260,15 +260,46 @@ def track_calibrated(
     stature and holds it only loosely (``FREE_STATURE_SD_M``), the second starts from the first
     pass's body and stature. With neither, the model's mean skeleton is used (one pass).
     """
-    if body is not None and refinement is None:
-        raise ValueError("estimating the body needs the whole-sequence refinement")
     cameras = [cam for term in terms if isinstance(term, SeenByCameras) for cam in term.cameras]
     if not cameras:
         raise ValueError("tracking with calibrated cameras needs a term seen by cameras")
+    result, notes = track_metric(
+        model,
+        terms,
+        n_frames,
+        fps,
+        skeleton=skeleton,
+        body=body,
+        options=options,
+        refinement=refinement,
+        progress=progress,
+        scale_from="the cameras",
+    )
+    estimated = skeleton is None and body is not None
+    return TrackedSequence(result, cameras[0], body_estimated=estimated, stature=stature(result.skeleton), notes=notes)
+
+
+def track_metric(
+    model: MotionModel,
+    terms: Sequence,
+    n_frames: int,
+    fps: float,
+    *,
+    skeleton: Skeleton | None = None,
+    body: BodyFit | None = None,
+    options: TrackerOptions = DEFAULT_OPTIONS,
+    refinement: RefineOptions | None = DEFAULT_REFINEMENT,
+    progress: Callable[[str], Callable[[int, int], None]] | None = None,
+    scale_from: str = "the observations",
+) -> tuple[TrackResult, list[str]]:
+    """:func:`track_calibrated` for any observations in metres (calibrated cameras, 3D points,
+    point clouds): the tracked sequence and what was estimated, in words (the stature, when
+    not given, "from" ``scale_from``)."""
+    if body is not None and refinement is None:
+        raise ValueError("estimating the body needs the whole-sequence refinement")
     if skeleton is not None or body is None:
         skel = skeleton or model.skeleton
-        result = _track(model, skel, terms, n_frames, fps, options, refinement, None, progress)
-        return TrackedSequence(result, cameras[0], stature=stature(result.skeleton))
+        return _track(model, skel, terms, n_frames, fps, options, refinement, None, progress), []
     known = body.height is not None
     fit = body if known else replace(body, height=body.stature, sd_height=FREE_STATURE_SD_M)
     first = _track(
@@ -288,6 +319,5 @@ def track_calibrated(
     result = _track(
         model, first.skeleton, terms, n_frames, fps, options, refinement, fit, progress, activity=first.activity
     )
-    how = "at the height given" if known else "its height too, from the cameras"
-    notes = [f"body proportions estimated from the observations, {how}: {stature(result.skeleton):.2f} m"]
-    return TrackedSequence(result, cameras[0], body_estimated=True, stature=stature(result.skeleton), notes=notes)
+    how = "at the height given" if known else f"its height too, from {scale_from}"
+    return result, [f"body proportions estimated from the observations, {how}: {stature(result.skeleton):.2f} m"]
