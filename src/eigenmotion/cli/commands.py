@@ -469,9 +469,8 @@ def _camera_for(args, image_size: tuple[int, int] | None) -> tuple[Camera, list[
 
 def _track(args) -> int:
     from ..io.keypoints import read_keypoints
-    from ..shape import BodyPrior, at_stature
     from ..shape.ground import pose_problem
-    from ..tracking import BodyFit, JointProjectionTerm, Tracker
+    from ..tracking import JointProjectionTerm, Tracker
     from ..tracking.pipeline import track_observations
 
     if args.rig and args.points:
@@ -556,12 +555,7 @@ def _track(args) -> int:
                 file=sys.stderr,
             )
         refinement = _refinement(args)
-        skeleton = None
-        body = None
-        if args.skeleton == "model" or refinement is None:
-            skeleton = at_stature(model.skeleton, args.height) if args.height else model.skeleton
-        else:
-            body = BodyFit(BodyPrior.bundled(), args.height)
+        skeleton, body = body_inputs(args, model, refinement)
 
         masks = read_masks(args, len(kp.points), (cam.width, cam.height))
         silhouettes = None
@@ -612,18 +606,7 @@ def _track(args) -> int:
             Tracker(model, result.skeleton, _tracker_options(args)), [term], result, refinement=refinement
         )
         write_bvh(result.motion(), bvh_out)
-        np.savez(
-            npz_out,
-            alpha=result.alpha,
-            mu=result.mu,
-            g=result.g,
-            joints3d=result.joints3d,
-            joint_names=np.array(result.skeleton.names),
-            cost=result.cost,
-            reinitialised=np.array(result.reinitialised),
-            offsets=result.skeleton.offsets,
-            outside_model=outside.outside_model,
-        )
+        np.savez(npz_out, **track_arrays(result, result.joints3d, outside))
         summary = {
             "frames": len(result.mu),
             "fps": fps,
@@ -693,6 +676,33 @@ def _track(args) -> int:
     )
     print("\n".join(describe(written)))
     return 0
+
+
+def body_inputs(args, model, refinement) -> tuple:
+    """``track``'s body: (a skeleton to track with, None) for ``--skeleton model`` or without the
+    refinement (at ``--height`` when given), else (None, a :class:`BodyFit` to estimate it)."""
+    from ..shape import BodyPrior, at_stature
+    from ..tracking import BodyFit
+
+    if args.skeleton == "model" or refinement is None:
+        return (at_stature(model.skeleton, args.height) if args.height else model.skeleton), None
+    return None, BodyFit(BodyPrior.bundled(), args.height)
+
+
+def track_arrays(result, joints3d, outside, **extra) -> dict:
+    """The arrays of ``track``'s npz (``joints3d`` in the world the user reads), and ``extra``."""
+    return {
+        "alpha": result.alpha,
+        "mu": result.mu,
+        "g": result.g,
+        "joints3d": joints3d,
+        "joint_names": np.array(result.skeleton.names),
+        "cost": result.cost,
+        "reinitialised": np.array(result.reinitialised),
+        "offsets": result.skeleton.offsets,
+        "outside_model": outside.outside_model,
+        **extra,
+    }
 
 
 def per_frame_summary(result, joints3d, outside) -> dict:

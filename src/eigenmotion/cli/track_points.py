@@ -41,8 +41,8 @@ NOT_FOR_POINTS = (
 def track_points(args) -> int:
     from ..body import BodyVolume
     from ..models import MotionModel
-    from ..shape import BodyPrior, at_stature, stature
-    from ..tracking import BodyFit, Tracker, outside_model
+    from ..shape import stature
+    from ..tracking import Tracker, outside_model
     from ..tracking.pipeline import track_metric
     from ..tracking.terms import ImplicitSurfaceTerm, PointClouds
     from .commands import (
@@ -50,8 +50,10 @@ def track_points(args) -> int:
         _progress,
         _refinement,
         _tracker_options,
+        body_inputs,
         per_frame_summary,
         tell_the_user,
+        track_arrays,
         track_prefix,
     )
 
@@ -73,11 +75,7 @@ def track_points(args) -> int:
             raise UsageError(f"--points {args.points}: every cloud is empty")
         fps = args.fps or 30.0
         refinement = _refinement(args)
-        skeleton, body = None, None
-        if args.skeleton == "model" or refinement is None:
-            skeleton = at_stature(model.skeleton, args.height) if args.height else model.skeleton
-        else:
-            body = BodyFit(BodyPrior.bundled(), args.height)
+        skeleton, body = body_inputs(args, model, refinement)
         start = skeleton if skeleton is not None else body.prior.skeleton(body.stature) if body else model.skeleton
         term = ImplicitSurfaceTerm(PointClouds.from_frames(clouds, POINTS_PER_FRAME), BodyVolume.from_skeleton(start))
         options = _tracker_options(args)
@@ -99,19 +97,7 @@ def track_points(args) -> int:
         world_from_tracking = np.eye(4)
         world_from_tracking[:3, :3] = rot.T
         write_bvh(result.motion(), bvh_out)
-        np.savez(
-            npz_out,
-            alpha=result.alpha,
-            mu=result.mu,
-            g=result.g,
-            joints3d=joints_world,
-            joint_names=np.array(result.skeleton.names),
-            cost=result.cost,
-            reinitialised=np.array(result.reinitialised),
-            offsets=result.skeleton.offsets,
-            outside_model=outside.outside_model,
-            world_from_tracking=world_from_tracking,
-        )
+        np.savez(npz_out, **track_arrays(result, joints_world, outside, world_from_tracking=world_from_tracking))
         summary = {
             "frames": len(clouds),
             "fps": fps,

@@ -83,17 +83,18 @@ def reprojection_px(term: MultiViewJointTerm, result: TrackResult) -> list[float
 
 def track_rig(args) -> int:
     from ..models import MotionModel
-    from ..shape import BodyPrior, at_stature
     from ..shape.ground import pose_problem
-    from ..tracking import BodyFit, Tracker, outside_model
+    from ..tracking import Tracker, outside_model
     from ..tracking.pipeline import track_calibrated
     from .commands import (
         TRACK_SUFFIXES,
         _progress,
         _refinement,
         _tracker_options,
+        body_inputs,
         per_frame_summary,
         tell_the_user,
+        track_arrays,
         track_prefix,
     )
 
@@ -140,11 +141,7 @@ def track_rig(args) -> int:
             )
         fps = args.fps or 30.0
         refinement = _refinement(args)
-        skeleton, body = None, None
-        if args.skeleton == "model" or refinement is None:
-            skeleton = at_stature(model.skeleton, args.height) if args.height else model.skeleton
-        else:
-            body = BodyFit(BodyPrior.bundled(), args.height)
+        skeleton, body = body_inputs(args, model, refinement)
         term = MultiViewJointTerm(rig.tracking_cameras(), kp.points, kp.joints, kp.confidence, huber_px=args.robust)
         options = _tracker_options(args)
         tracked = track_calibrated(
@@ -168,15 +165,7 @@ def track_rig(args) -> int:
         write_bvh(result.motion(), bvh_out)
         np.savez(
             npz_out,
-            alpha=result.alpha,
-            mu=result.mu,
-            g=result.g,
-            joints3d=joints_world,
-            joint_names=np.array(result.skeleton.names),
-            cost=result.cost,
-            reinitialised=np.array(result.reinitialised),
-            offsets=result.skeleton.offsets,
-            outside_model=outside.outside_model,
+            **track_arrays(result, joints_world, outside),
             cameras=np.array(rig.names),
             reprojection_px=np.array(reprojection),
             world_from_tracking=rig.world_from_tracking,
