@@ -421,9 +421,11 @@ class Tracker:
         res2 = levenberg_marquardt(energy, s_r, LMOptions(max_iterations=3 * o.iterations))
         if res2.cost < res.cost:
             res = res2
-        may_search = t - run.last_search >= fps * o.research_s
-        lost = self.diverged(res.x, res.cost / f, run.recent, run.terms, energy.frames, run.committed_style(t))
-        if not may_search or not (stalled or lost):
+        if t - run.last_search < fps * o.research_s:  # no fresh search yet: keep the better of the two
+            return res
+        if not stalled and not self.diverged(
+            res.x, res.cost / f, run.recent, run.terms, energy.frames, run.committed_style(t)
+        ):
             return res
         run.last_search = t
         root = run.g[t - 1, :3] if t > 0 else None

@@ -25,6 +25,8 @@ def stereo_kernel(points, valid, centres, axes, radii, w, dc, mode, scale, decay
     y = np.empty(3)
     best_rel = np.empty(3)
     best_y = np.empty(3)
+    g0 = np.empty(3)  # the residual's gradient in unit-sphere coordinates
+    v = np.empty(3)
     for f in range(n_f):
         for i in range(n_p):
             if not valid[f, i]:
@@ -64,7 +66,6 @@ def stereo_kernel(points, valid, centres, axes, radii, w, dc, mode, scale, decay
                 continue
             k = best_k
             # gradient in unit-sphere coordinates, then v = Q D^-1 grad, a = v x (x - c)
-            g0 = np.empty(3)
             if mode == FIELD:
                 for c in range(3):
                     g0[c] = -2.0 * decay * (best_val + 1.0) * best_y[c] * scale
@@ -76,8 +77,8 @@ def stereo_kernel(points, valid, centres, axes, radii, w, dc, mode, scale, decay
                 for c in range(3):
                     wc = best_y[c] / radii[k, c]
                     g0[c] = (best_y[c] / nw - best_val * (wc / radii[k, c]) / (nw * nw)) * scale
-            v = np.zeros(3)
             for a in range(3):
+                v[a] = 0.0
                 for c in range(3):
                     v[a] += axes[f, k, a, c] * g0[c] / radii[k, c]
             cx = v[1] * best_rel[2] - v[2] * best_rel[1]
